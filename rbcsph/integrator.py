@@ -1,0 +1,132 @@
+"""Velocity Verlet (kick-drift-kick) for positions, velocities and entropies,
+and the adaptive time step of physics.md §6.
+
+The Lagrangian entropy S is kicked in half steps like the velocity; density is
+never integrated but recomputed by summation after the drift, which keeps the
+reversible part symplectic (physics.md §2).
+"""
+
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from .particles import FLUID, ISOTHERMAL_WALL
+
+
+@dataclass(frozen=True)
+class TimeStepLimits:
+    """Safety factors of dt = min(C_cfl h/(c + |v|max), C_visc h^2 rho/mu,
+    C_heat h^2 rho c_V/lambda, C_force sqrt(h/|a|max)) (physics.md §6).
+
+    ``fixed_dt`` [s] overrides the adaptive step; ``max_dt`` [s] caps it.
+    """
+
+    cfl: float = 0.25
+    viscous: float = 0.125
+    heat: float = 0.125
+    force: float = 0.25
+    fixed_dt: float | None = None
+    max_dt: float = math.inf
+
+    def __post_init__(self):
+        for name in ("cfl", "viscous", "heat", "force"):
+            value = getattr(self, name)
+            if not 0 < value <= 1:
+                raise ValueError(f"time-step factor {name} must be in (0, 1], got {value}")
+        if self.fixed_dt is not None and not self.fixed_dt > 0:
+            raise ValueError(f"fixed_dt must be > 0, got {self.fixed_dt}")
+
+
+CONSTRAINTS = ("acoustic", "viscous", "heat", "force", "fixed", "max_dt")
+
+
+@ti.data_oriented
+class VelocityVerlet:
+    """Kick-drift-kick integrator acting on the fluid particles of a ParticleSet."""
+
+    def __init__(self, particles, cells, eos, smoothing_length: float, limits: TimeStepLimits):
+        self.particles = particles
+        self.cells = cells
+        self.eos = eos
+        self.h = float(smoothing_length)
+        self.limits = limits
+        # [max |v|, max c, max |a|, min rho/mu, min rho c_V/lambda]
+        self._extrema = ti.field(float, 5)
+
+    @ti.kernel
+    def kick_drift(self, dt: float):
+        """v += dt/2 a, S += dt/2 dS/dt, then x += dt v (fluid); plates integrate S too,
+        which records the heat they exchange (T_w dS_w)."""
+        p = self.particles
+        for i in range(p.count):
+            if p.kind[i] == FLUID:
+                p.velocity[i] += 0.5 * dt * p.acceleration[i]
+                p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
+                p.position[i] = self.cells.wrap(p.position[i] + dt * p.velocity[i])
+            elif p.kind[i] == ISOTHERMAL_WALL:
+                p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
+
+    @ti.kernel
+    def kick(self, dt: float):
+        p = self.particles
+        for i in range(p.count):
+            if p.kind[i] == FLUID:
+                p.velocity[i] += 0.5 * dt * p.acceleration[i]
+                p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
+            elif p.kind[i] == ISOTHERMAL_WALL:
+                p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
+
+    @ti.kernel
+    def _reduce_extrema(self):
+        p = self.particles
+        self._extrema[0] = 0.0
+        self._extrema[1] = 0.0
+        self._extrema[2] = 0.0
+        self._extrema[3] = 1e300
+        self._extrema[4] = 1e300
+        # max/min are exact and order independent, so dt is reproducible.
+        for i in range(p.count):
+            if p.kind[i] == FLUID:
+                rho = p.density[i]
+                ti.atomic_max(self._extrema[0], p.velocity[i].norm())
+                ti.atomic_max(self._extrema[1], p.sound_speed[i])
+                ti.atomic_max(self._extrema[2], p.acceleration[i].norm())
+                if p.viscosity[i] > 0.0:
+                    ti.atomic_min(self._extrema[3], rho / p.viscosity[i])
+                if p.conductivity[i] > 0.0:
+                    heat_capacity = self.eos.heat_capacity_v(rho, p.entropy[i] / p.mass[i])
+                    ti.atomic_min(self._extrema[4], rho * heat_capacity / p.conductivity[i])
+
+    def extrema(self) -> dict[str, float]:
+        """Max speed, sound speed and acceleration and the diffusive ratios over the fluid."""
+        self._reduce_extrema()
+        values = self._extrema.to_numpy().astype(float)
+        return {
+            "max_speed": values[0],
+            "max_sound_speed": values[1],
+            "max_acceleration": values[2],
+            "min_density_over_viscosity": values[3],
+            "min_density_heat_capacity_over_conductivity": values[4],
+        }
+
+    def time_step(self) -> tuple[float, str]:
+        """The next dt and the name of the constraint that sets it."""
+        if self.limits.fixed_dt is not None:
+            return self.limits.fixed_dt, "fixed"
+        e = self.extrema()
+        h = self.h
+        candidates = {
+            "acoustic": self.limits.cfl * h / max(e["max_sound_speed"] + e["max_speed"], 1e-300),
+            "viscous": self.limits.viscous * h * h * e["min_density_over_viscosity"],
+            "heat": self.limits.heat * h * h * e["min_density_heat_capacity_over_conductivity"],
+            "force": self.limits.force * math.sqrt(h / max(e["max_acceleration"], 1e-300)),
+            "max_dt": self.limits.max_dt,
+        }
+        constraint = min(candidates, key=candidates.get)
+        dt = candidates[constraint]
+        if not np.isfinite(dt) or dt <= 0:
+            raise FloatingPointError(f"time step is {dt} (limits: {candidates}); the state has NaN or Inf")
+        return dt, constraint

@@ -1,0 +1,251 @@
+"""Cell lists (grid hashing) for the SPH pair loops.
+
+Particles are binned into cells of edge >= the kernel support with a counting
+sort (count, exclusive prefix sum, scatter) and the particle arrays are then
+permuted into cell order, so that the particles of cell c are the contiguous
+index range [start[c], start[c+1]). Cell ids are row-major with x fastest, so
+the three x-neighbouring cells of a row form one contiguous range
+(performance.md A.3, E.3). There is no per-particle neighbour capacity that
+could overflow.
+
+The sort runs serially in one kernel: it costs well under a millisecond at
+80k particles and keeps the order inside a cell, hence every pair sum,
+independent of the thread count (performance.md A.2.3).
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+
+@ti.data_oriented
+class CellList:
+    """Uniform cell grid over an axis-aligned box.
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+    lower, upper : sequence of float
+        The box [m]. On periodic axes this is the period; on the others every
+        particle must lie inside (positions outside are binned into the
+        nearest boundary cell, which is only correct for particles less than
+        one support radius outside).
+    periodic : sequence of bool
+    support : float
+        Kernel support radius 2h [m]; cells are at least this large.
+    capacity : int
+        Number of particles.
+    """
+
+    def __init__(self, dim, lower, upper, periodic, support, capacity):
+        if dim not in (2, 3):
+            raise ValueError(f"cell lists support dim 2 or 3, got {dim}")
+        self.dim = dim
+        self.lower = tuple(float(v) for v in lower)
+        self.upper = tuple(float(v) for v in upper)
+        self.periodic = tuple(bool(p) for p in periodic)
+        self.length = tuple(u - l for l, u in zip(self.lower, self.upper))
+        if any(length <= 0 for length in self.length):
+            raise ValueError(f"empty box: lower={self.lower}, upper={self.upper}")
+        self.support = float(support)
+        self.cells = tuple(max(1, math.floor(length / self.support)) for length in self.length)
+        for axis, (n, p) in enumerate(zip(self.cells, self.periodic)):
+            if p and n < 3:
+                raise ValueError(
+                    f"periodic axis {axis} is {self.length[axis]:.4g} m long, less than three "
+                    f"kernel supports ({3 * self.support:.4g} m): make the box wider or h smaller"
+                )
+        self.cell_size = tuple(length / n for length, n in zip(self.length, self.cells))
+        self.cell_count = int(np.prod(self.cells))
+        self.capacity = capacity
+        self.start = ti.field(ti.i32, self.cell_count + 1)
+        self.fill = ti.field(ti.i32, self.cell_count)
+        self.cell_of_particle = ti.field(ti.i32, capacity)
+        self.order = ti.field(ti.i32, capacity)
+
+    def __repr__(self):
+        return f"CellList(cells={self.cells}, cell_size={self.cell_size}, periodic={self.periodic})"
+
+    # -- geometry helpers (Taichi scope) ----------------------------------------
+    @ti.func
+    def cell_coordinates(self, x):
+        c = ti.Vector.zero(ti.i32, self.dim)
+        for d in ti.static(range(self.dim)):
+            c[d] = ti.cast(ti.floor((x[d] - self.lower[d]) / self.cell_size[d]), ti.i32)
+            c[d] = ti.min(ti.max(c[d], 0), self.cells[d] - 1)
+        return c
+
+    @ti.func
+    def linear_index(self, c):
+        index = c[self.dim - 1]
+        for d in ti.static(range(self.dim - 2, -1, -1)):
+            index = index * self.cells[d] + c[d]
+        return index
+
+    @ti.func
+    def minimum_image(self, r):
+        """Separation vector with the periodic wrap applied on periodic axes."""
+        for d in ti.static(range(self.dim)):
+            if ti.static(self.periodic[d]):
+                r[d] -= self.length[d] * ti.floor(r[d] / self.length[d] + 0.5)
+        return r
+
+    @ti.func
+    def wrap(self, x):
+        """Position mapped back into the box on periodic axes."""
+        for d in ti.static(range(self.dim)):
+            if ti.static(self.periodic[d]):
+                x[d] = self.lower[d] + (x[d] - self.lower[d]) - self.length[d] * ti.floor(
+                    (x[d] - self.lower[d]) / self.length[d]
+                )
+        return x
+
+    # -- build --------------------------------------------------------------------
+    @ti.kernel
+    def _bin(self, position: ti.template()):
+        for i in range(self.capacity):
+            self.cell_of_particle[i] = self.linear_index(self.cell_coordinates(position[i]))
+        for c in range(self.cell_count):
+            self.fill[c] = 0
+        # Serial counting sort: deterministic order inside each cell.
+        ti.loop_config(serialize=True)
+        for i in range(self.capacity):
+            self.fill[self.cell_of_particle[i]] += 1
+        ti.loop_config(serialize=True)
+        for c in range(self.cell_count):
+            if c == 0:
+                self.start[0] = 0
+            self.start[c + 1] = self.start[c] + self.fill[c]
+            self.fill[c] = self.start[c]
+        ti.loop_config(serialize=True)
+        for i in range(self.capacity):
+            c = self.cell_of_particle[i]
+            self.order[self.fill[c]] = i
+            self.fill[c] += 1
+
+    def build(self, particles) -> None:
+        """Bin ``particles`` and permute their fields into cell order."""
+        self._bin(particles.position)
+        particles.permute(self.order)
+
+    # -- the one neighbour loop -------------------------------------------------
+    @ti.func
+    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template()):
+        for j in range(begin, end):
+            r_ij = self.minimum_image(xi - position[j])
+            r2 = r_ij.norm_sqr()
+            if r2 < self.support * self.support:
+                pair(i, j, r_ij, r2, acc)
+
+    @ti.func
+    def for_each_neighbour(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
+        """Call ``pair(i, j, r_ij, r2, acc)`` for every j within the support of i
+        (including j == i, with r2 == 0). Gather only: ``pair`` must write to
+        ``acc`` (a local passed by reference) and never to particle j.
+
+        Valid only after :meth:`build` (particles in cell order).
+        """
+        xi = position[i]
+        ci = self.cell_coordinates(xi)
+        nx = self.cells[0]
+        for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
+            row = ci
+            valid = True
+            for d in ti.static(range(1, self.dim)):
+                c = ci[d] + offset[d - 1]
+                if ti.static(self.periodic[d]):
+                    c = (c + self.cells[d]) % self.cells[d]
+                elif c < 0 or c >= self.cells[d]:
+                    valid = False
+                row[d] = c
+            if valid:
+                lo = ci[0] - 1
+                hi = ci[0] + 1
+                wrapped = -1  # a single cell across the periodic seam, if any
+                if lo < 0:
+                    lo = 0
+                    if ti.static(self.periodic[0]):
+                        wrapped = nx - 1
+                if hi > nx - 1:
+                    hi = nx - 1
+                    if ti.static(self.periodic[0]):
+                        wrapped = 0
+                row[0] = lo
+                begin = self.start[self.linear_index(row)]
+                row[0] = hi
+                end = self.start[self.linear_index(row) + 1]
+                self._scan_range(i, xi, begin, end, position, pair, acc)
+                if ti.static(self.periodic[0]):
+                    if wrapped >= 0:
+                        row[0] = wrapped
+                        cell = self.linear_index(row)
+                        self._scan_range(i, xi, self.start[cell], self.start[cell + 1], position, pair, acc)
+
+    # -- inspection (tests, benchmarks) ---------------------------------------------
+    @ti.func
+    def _collect_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        acc[0] += 1.0
+        acc[1] += ti.cast(j, ti.f64)
+        acc[2] += ti.cast(j, ti.f64) * ti.cast(j, ti.f64)
+
+    @ti.kernel
+    def _signatures(self, position: ti.template(), out: ti.types.ndarray()):
+        for i in range(self.capacity):
+            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+            self.for_each_neighbour(i, position, self._collect_pair, acc)
+            for k in ti.static(range(3)):
+                out[i, k] = acc[k]
+
+    def neighbour_signatures(self, particles) -> np.ndarray:
+        """Per particle (count, sum of j, sum of j^2) over the neighbours that
+        :meth:`for_each_neighbour` visits (self included): a cheap exact
+        fingerprint of each neighbour set, for verification against brute force.
+        """
+        out = np.zeros((self.capacity, 3), dtype=np.float64)
+        self._signatures(particles.position, out)
+        return out
+
+    def neighbour_counts(self, particles) -> np.ndarray:
+        """Number of particles within the support of each particle (self included)."""
+        return self.neighbour_signatures(particles)[:, 0].astype(np.int64)
+
+    @ti.kernel
+    def _list(self, position: ti.template(), table: ti.types.ndarray(), counts: ti.types.ndarray()):
+        for i in range(self.capacity):
+            xi = position[i]
+            n = 0
+            ci = self.cell_coordinates(xi)
+            # Straightforward 3^d cell scan, independent of the row-range logic above.
+            for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+                c = ci + offset
+                valid = True
+                for d in ti.static(range(self.dim)):
+                    if ti.static(self.periodic[d]):
+                        c[d] = (c[d] + self.cells[d]) % self.cells[d]
+                    elif c[d] < 0 or c[d] >= self.cells[d]:
+                        valid = False
+                if valid:
+                    cell = self.linear_index(c)
+                    for j in range(self.start[cell], self.start[cell + 1]):
+                        r_ij = self.minimum_image(xi - position[j])
+                        if r_ij.norm_sqr() < self.support * self.support:
+                            if n < table.shape[1]:
+                                table[i, n] = j
+                            n += 1
+            counts[i] = n
+
+    def neighbour_table(self, particles, max_neighbours: int):
+        """Explicit neighbour lists from a plain 3^d-cell scan, for verification.
+
+        Returns (counts, table) with table[i, :counts[i]] the neighbours of i;
+        raises if a particle has more than ``max_neighbours``.
+        """
+        table = np.full((self.capacity, max_neighbours), -1, dtype=np.int32)
+        counts = np.zeros(self.capacity, dtype=np.int32)
+        self._list(particles.position, table, counts)
+        if counts.max() > max_neighbours:
+            raise ValueError(f"a particle has {counts.max()} neighbours > max_neighbours={max_neighbours}")
+        return counts, table

@@ -1,0 +1,135 @@
+"""Per-particle state in Taichi fields, with one registry driving allocation,
+reordering and NumPy export (physics.md §1).
+
+Kinds: fluid particles move and carry the Lagrangian entropy S_a = m_a s_a.
+Wall particles are fixed; their density, pressure and temperature are set once
+(physics.md §5): an isothermal wall (plate) exchanges heat at its fixed
+temperature, an adiabatic wall exchanges none.
+"""
+
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+FLUID = 0
+ISOTHERMAL_WALL = 1
+ADIABATIC_WALL = 2
+KIND_NAMES = {FLUID: "fluid", ISOTHERMAL_WALL: "isothermal_wall", ADIABATIC_WALL: "adiabatic_wall"}
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """One per-particle quantity: name, unit, shape ("scalar"/"vector"), dtype and role."""
+
+    name: str
+    unit: str
+    shape: str = "scalar"
+    dtype: str = "float"
+    state: bool = True  # part of the restartable state (checkpointed)
+    doc: str = ""
+
+
+FIELDS = (
+    FieldSpec("position", "m", "vector", doc="x_a"),
+    FieldSpec("velocity", "m/s", "vector", doc="v_a"),
+    FieldSpec("mass", "kg", doc="m_a, fixed"),
+    FieldSpec("entropy", "J/K", doc="Lagrangian entropy S_a = m_a s_a"),
+    FieldSpec("kind", "1", dtype="int", doc="FLUID, ISOTHERMAL_WALL or ADIABATIC_WALL"),
+    FieldSpec("identity", "1", dtype="int", doc="index at creation; survives reordering"),
+    FieldSpec("density", "kg/m^3", doc="rho_a (summation (1.21); fixed for walls)"),
+    FieldSpec("pressure", "Pa", doc="p_a from the EOS (fixed for walls)"),
+    FieldSpec("temperature", "K", doc="T_a from the EOS (fixed for walls)"),
+    FieldSpec("viscosity", "Pa s", doc="mu(T_a)"),
+    FieldSpec("conductivity", "W/(m K)", doc="lambda(T_a); 0 for adiabatic walls"),
+    FieldSpec("sound_speed", "m/s", state=False, doc="c_a from the EOS"),
+    FieldSpec("acceleration", "m/s^2", "vector", state=False, doc="dv_a/dt"),
+    FieldSpec("entropy_rate", "W/K", state=False, doc="dS_a/dt"),
+    FieldSpec("heat_flux", "W/m^2", "vector", state=False, doc="q_a of the two-step conduction form"),
+)
+
+
+@ti.data_oriented
+class ParticleSet:
+    """All particles (fluid and wall) of one simulation, stored as SoA fields.
+
+    Parameters
+    ----------
+    dim : int
+    count : int
+        Number of particles (fixed for the run).
+    """
+
+    def __init__(self, dim: int, count: int):
+        if count < 1:
+            raise ValueError("a ParticleSet needs at least one particle")
+        self.dim = dim
+        self.count = count
+        self.specs = {spec.name: spec for spec in FIELDS}
+        for spec in FIELDS:
+            setattr(self, spec.name, self._allocate(spec))
+        # Scratch buffers for the permutation into cell order (one per layout).
+        self._scratch_float = ti.field(float, count)
+        self._scratch_int = ti.field(ti.i32, count)
+        self._scratch_vector = ti.Vector.field(dim, float, count)
+        # Only the state is permuted: rates are recomputed after every rebuild.
+        state = [s for s in FIELDS if s.state]
+        self._float_fields = [getattr(self, s.name) for s in state if s.shape == "scalar" and s.dtype == "float"]
+        self._int_fields = [getattr(self, s.name) for s in state if s.dtype == "int"]
+        self._vector_fields = [getattr(self, s.name) for s in state if s.shape == "vector"]
+
+    def _allocate(self, spec: FieldSpec):
+        if spec.shape == "vector":
+            return ti.Vector.field(self.dim, float, self.count)
+        return ti.field(ti.i32 if spec.dtype == "int" else float, self.count)
+
+    def __repr__(self):
+        kinds = np.bincount(self.kind.to_numpy(), minlength=3)
+        return f"ParticleSet(dim={self.dim}, fluid={kinds[FLUID]}, walls={kinds[1] + kinds[2]})"
+
+    # -- NumPy access -------------------------------------------------------
+    def get(self, name: str) -> np.ndarray:
+        """A copy of one field as a NumPy array (in the current particle order)."""
+        return getattr(self, name).to_numpy()
+
+    def set(self, name: str, values) -> None:
+        field = getattr(self, name)
+        spec = self.specs[name]
+        dtype = np.int32 if spec.dtype == "int" else field.to_numpy().dtype
+        shape = (self.count, self.dim) if spec.shape == "vector" else (self.count,)
+        array = np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=dtype), shape))
+        field.from_numpy(array)
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The restartable state (every field with ``state=True``)."""
+        return {s.name: self.get(s.name) for s in FIELDS if s.state}
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        for spec in FIELDS:
+            if spec.state:
+                self.set(spec.name, state[spec.name])
+
+    # -- reordering ------------------------------------------------------------
+    @ti.kernel
+    def permute(self, order: ti.template()):
+        """Gather every field into the order ``new[k] = old[order[k]]``.
+
+        Keeping particles in cell order makes neighbours near in memory; a
+        shuffled order is 2-3x slower (performance.md A.3).
+        """
+        for field in ti.static(self._float_fields):
+            for k in range(self.count):
+                self._scratch_float[k] = field[order[k]]
+            for k in range(self.count):
+                field[k] = self._scratch_float[k]
+        for field in ti.static(self._int_fields):
+            for k in range(self.count):
+                self._scratch_int[k] = field[order[k]]
+            for k in range(self.count):
+                field[k] = self._scratch_int[k]
+        for field in ti.static(self._vector_fields):
+            for k in range(self.count):
+                self._scratch_vector[k] = field[order[k]]
+            for k in range(self.count):
+                field[k] = self._scratch_vector[k]

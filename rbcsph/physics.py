@@ -1,0 +1,233 @@
+"""The SPH passes of one step: density and state, then the fused rates pass.
+
+Every pass is a gather loop over the cell list's single neighbour iterator;
+each physical term is one pair ``ti.func`` written symmetrically in (a, b), so
+that momentum and energy are conserved to round-off without atomics
+(physics.md §2, §3). Equation numbers refer to the thesis.
+"""
+
+
+from dataclasses import dataclass
+
+import taichi as ti
+
+from .particles import FLUID, ADIABATIC_WALL
+
+CONDUCTION_FORMS = ("pairwise", "two_step", "off")
+
+
+@dataclass(frozen=True)
+class PhysicsOptions:
+    """Which terms act and with which constants.
+
+    Attributes
+    ----------
+    gravity : tuple of float
+        Body acceleration g [m/s^2] (e.g. (0, -9.81)).
+    background_pressure : float
+        p_background [Pa]; the force uses p - p_ref + p_background (physics.md §2).
+    conduction : {"pairwise", "two_step", "off"}
+        "pairwise" is the one-step Brookshaw/Cleary-Monaghan form written for
+        entropy, which damps every temperature mode; "two_step" the seed's
+        flux-then-divergence form (1.36)-(1.37), which leaves the lattice
+        checkerboard mode undamped.
+    viscosity : bool
+        Central-force viscous force with factor 2(d+2) and entropy production
+        with (d+2) (physics.md §3).
+    """
+
+    gravity: tuple = (0.0, 0.0)
+    background_pressure: float = 0.0
+    conduction: str = "pairwise"
+    viscosity: bool = True
+
+    def __post_init__(self):
+        if self.conduction not in CONDUCTION_FORMS:
+            raise ValueError(f"conduction must be one of {CONDUCTION_FORMS}, got {self.conduction!r}")
+
+
+@ti.data_oriented
+class Physics:
+    """Density summation, EOS update and rates for a :class:`ParticleSet`."""
+
+    def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions):
+        if len(options.gravity) != particles.dim:
+            raise ValueError(f"gravity must have {particles.dim} components, got {options.gravity}")
+        self.particles = particles
+        self.cells = cells
+        self.kernel = kernel
+        self.eos = eos
+        self.transport = transport
+        self.options = options
+        self.dim = particles.dim
+        self.gravity = tuple(float(g) for g in options.gravity)
+        # Constant shift of the pressure fed to the force (physics.md §2).
+        self.pressure_shift = options.background_pressure - eos.reference_pressure
+        self.viscous_factor = float(self.dim + 2)
+
+    # -- density (1.21) and equation of state ------------------------------------------
+    @ti.func
+    def density_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        acc[0] += self.particles.mass[j] * self.kernel.value(ti.sqrt(r2))
+
+    @ti.kernel
+    def update_density_and_state(self):
+        """rho_a = sum_b m_b W_ab over fluid and wall neighbours (1.21), then
+        p, T, c from the EOS and mu, lambda from the transport model. Wall
+        particles keep the density, pressure and temperature they were given."""
+        p = self.particles
+        for i in range(p.count):
+            if p.kind[i] == FLUID:
+                acc = ti.Vector([0.0])
+                self.cells.for_each_neighbour(i, p.position, self.density_pair, acc)
+                rho = acc[0]
+                s = p.entropy[i] / p.mass[i]
+                temperature = self.eos.temperature(rho, s)
+                p.density[i] = rho
+                p.pressure[i] = self.eos.pressure(rho, s)
+                p.temperature[i] = temperature
+                p.sound_speed[i] = ti.sqrt(ti.max(self.eos.sound_speed_sq(rho, s), 0.0))
+                p.viscosity[i] = self.transport.viscosity(temperature)
+                p.conductivity[i] = self.transport.conductivity(temperature)
+
+    # -- two-step conduction, first step: q_a = -lambda grad T (1.36) -----------------------
+    @ti.func
+    def heat_flux_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        p = self.particles
+        if r2 > 0.0 and p.kind[j] != ADIABATIC_WALL:
+            t_i = p.temperature[i]
+            volume_j = p.mass[j] / p.density[j]
+            w = self.kernel.derivative_over_r(ti.sqrt(r2))
+            acc -= volume_j * (t_i - t_i * t_i / p.temperature[j]) * w * r_ij
+
+    @ti.kernel
+    def update_heat_flux(self):
+        p = self.particles
+        for i in range(p.count):
+            flux = ti.Vector.zero(float, self.dim)
+            if p.kind[i] != ADIABATIC_WALL:
+                self.cells.for_each_neighbour(i, p.position, self.heat_flux_pair, flux)
+            p.heat_flux[i] = p.conductivity[i] * flux
+
+    # -- rates: pressure force, viscosity, conduction, in one pass ------------------------------
+    @ti.func
+    def rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        """acc[:dim] += m_a dv_a/dt contributions, acc[dim] += T_a dS_a/dt [W]."""
+        p = self.particles
+        fluid_i = p.kind[i] == FLUID
+        fluid_j = p.kind[j] == FLUID
+        if r2 > 0.0 and (fluid_i or fluid_j):
+            w = self.kernel.derivative_over_r(ti.sqrt(r2))  # W'_ab / r_ab <= 0
+            m_i, m_j = p.mass[i], p.mass[j]
+            rho_i, rho_j = p.density[i], p.density[j]
+            volume_i, volume_j = m_i / rho_i, m_j / rho_j
+            # Entropic pressure force (1.32): -m_a m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
+            pressure_i = p.pressure[i] + self.pressure_shift
+            pressure_j = p.pressure[j] + self.pressure_shift
+            force = -m_i * m_j * (pressure_i / (rho_i * rho_i) + pressure_j / (rho_j * rho_j)) * w * r_ij
+            heat = 0.0
+            if ti.static(self.options.viscosity):
+                force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j)
+                force += force_v
+                if fluid_i:
+                    heat += ti.select(fluid_j, heat_v, 2.0 * heat_v)
+            if ti.static(self.options.conduction == "pairwise"):
+                heat += self.conduction_pair(i, j, w, volume_i, volume_j)
+            if ti.static(self.options.conduction == "two_step"):
+                if p.kind[i] != ADIABATIC_WALL and p.kind[j] != ADIABATIC_WALL:
+                    heat -= volume_i * volume_j * (p.heat_flux[i] + p.heat_flux[j]).dot(r_ij) * w
+            for d in ti.static(range(self.dim)):
+                acc[d] += force[d]
+            acc[self.dim] += heat
+
+    @ti.func
+    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j):
+        """Central-force viscosity (Espanol-Revenga; physics.md §3).
+
+        F_a = 2(d+2) mu V_a V_b ((v_a - v_b).e) e W'/r, and the heat
+        T_a dS_a/dt = -(d+2) mu V_a V_b ((v_a - v_b).e)^2 W'/r >= 0 given to each
+        fluid particle of the pair; v . F + T dS/dt cancels pair by pair. Against a
+        (fixed) wall the fluid particle takes the whole dissipated power.
+        """
+        p = self.particles
+        mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
+        v_ij = p.velocity[i] - p.velocity[j]
+        projection = v_ij.dot(r_ij)
+        half = self.viscous_factor * mu * volume_i * volume_j * projection * w / r2
+        return 2.0 * half * r_ij, -half * projection
+
+    @ti.func
+    def conduction_pair(self, i, j, w, volume_i, volume_j):
+        """One-step Fourier conduction: T_a dS_a/dt = sum_b 2 lambda_ab V_a V_b (T_a - T_b) W'/r,
+        lambda_ab the harmonic mean (physics.md §3). Zero against adiabatic walls (lambda = 0)."""
+        p = self.particles
+        lambda_i, lambda_j = p.conductivity[i], p.conductivity[j]
+        lambda_sum = lambda_i + lambda_j
+        heat = 0.0
+        if lambda_sum > 0.0:
+            lambda_ij = 2.0 * lambda_i * lambda_j / lambda_sum
+            heat = 2.0 * lambda_ij * volume_i * volume_j * (p.temperature[i] - p.temperature[j]) * w
+        return heat
+
+    @ti.kernel
+    def update_rates(self):
+        """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
+        p = self.particles
+        for i in range(p.count):
+            acc = ti.Vector.zero(float, self.dim + 1)
+            self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
+            acceleration = ti.Vector.zero(float, self.dim)
+            if p.kind[i] == FLUID:
+                for d in ti.static(range(self.dim)):
+                    acceleration[d] = acc[d] / p.mass[i] + self.gravity[d]
+            p.acceleration[i] = acceleration
+            p.entropy_rate[i] = acc[self.dim] / p.temperature[i]
+
+    def compute(self) -> None:
+        """Density and state, then rates; the particles must be in cell order."""
+        self.update_density_and_state()
+        if self.options.conduction == "two_step":
+            self.update_heat_flux()
+        self.update_rates()
+
+    # -- energy bookkeeping -------------------------------------------------------------
+    @ti.func
+    def wall_potential_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        p = self.particles
+        if p.kind[j] != FLUID:
+            pressure_j = p.pressure[j] + self.pressure_shift
+            rho_j = p.density[j]
+            acc[0] += p.mass[j] * pressure_j / (rho_j * rho_j) * self.kernel.value(ti.sqrt(r2))
+
+    @ti.kernel
+    def _energy_terms(self, out: ti.types.ndarray()):
+        p = self.particles
+        for i in range(p.count):
+            for k in ti.static(range(4)):
+                out[i, k] = 0.0
+            if p.kind[i] == FLUID:
+                m = p.mass[i]
+                rho = p.density[i]
+                acc = ti.Vector([0.0])
+                self.cells.for_each_neighbour(i, p.position, self.wall_potential_pair, acc)
+                out[i, 0] = 0.5 * m * p.velocity[i].norm_sqr()
+                # e - (p_bg - p_ref)/rho: the energy whose rho-derivative is P/rho^2.
+                out[i, 1] = m * (self.eos.energy(rho, p.entropy[i] / m) - self.pressure_shift / rho)
+                height_energy = 0.0
+                for d in ti.static(range(self.dim)):
+                    height_energy -= self.gravity[d] * p.position[i][d]
+                out[i, 2] = m * height_energy
+                out[i, 3] = m * acc[0]
+
+    def energy_terms(self):
+        """Per-particle kinetic, internal (shifted), gravitational and wall-pair energy [J].
+
+        Their sum over all particles is the Hamiltonian that the reversible part
+        conserves: fixed walls with fixed P_w/rho_w^2 act as the pair potential
+        m_a m_w (P_w/rho_w^2) W_aw. Needs the current density (call after compute()).
+        """
+        import numpy as np
+
+        out = np.zeros((self.particles.count, 4), dtype=np.float64)
+        self._energy_terms(out)
+        return out

@@ -1,0 +1,213 @@
+"""The SPH solver core: particles, cell list, physics passes and integrator.
+
+A :class:`Solver` is built from NumPy arrays describing the particles and a
+:class:`SolverSettings`; it knows nothing about convection cells or case files
+(see :mod:`rbcsph.simulation` for that). It is the lower-level API that the
+tests and benchmarks drive directly::
+
+    solver = Solver(settings, eos, transport, particles)
+    solver.run(steps=100)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrator import TimeStepLimits, VelocityVerlet
+from .kernel import WendlandC2
+from .neighbours import CellList
+from .particles import ADIABATIC_WALL, FLUID, ISOTHERMAL_WALL, ParticleSet
+from .physics import Physics, PhysicsOptions
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Numerical set-up of a solver.
+
+    Attributes
+    ----------
+    dim : int
+    smoothing_length : float
+        h [m] (support 2h).
+    lower, upper : tuple of float
+        Box of the cell list [m]; the period on periodic axes.
+    periodic : tuple of bool
+    physics : PhysicsOptions
+    time_step : TimeStepLimits
+    """
+
+    dim: int
+    smoothing_length: float
+    lower: tuple
+    upper: tuple
+    periodic: tuple
+    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
+    time_step: TimeStepLimits = field(default_factory=TimeStepLimits)
+
+
+#: Per-particle inputs; missing optional ones take these defaults.
+PARTICLE_DEFAULTS = {"velocity": 0.0, "kind": FLUID}
+
+
+class Solver:
+    """Entropic SPH on a fixed set of particles.
+
+    Parameters
+    ----------
+    settings : SolverSettings
+    eos : rbcsph.eos.EquationOfState
+    transport : rbcsph.transport model (viscosity(T), conductivity(T))
+    particles : dict of array
+        ``position`` (N, dim), ``mass`` (N,) and, for fluid particles, either
+        ``entropy`` (specific entropy s [J/(kg K)], shape (N,)) or
+        ``temperature`` (converted with the EOS at the summed density);
+        optional ``velocity`` (N, dim), ``kind`` (N,). Wall particles need
+        ``density``, ``pressure`` and ``temperature`` (their fixed state).
+    """
+
+    def __init__(self, settings: SolverSettings, eos, transport, particles: dict):
+        self.settings = settings
+        self.eos = eos
+        self.transport = transport
+        position = np.asarray(particles["position"], dtype=np.float64)
+        count, dim = position.shape
+        if dim != settings.dim:
+            raise ValueError(f"positions are {dim}-D but settings.dim = {settings.dim}")
+        self.kernel = WendlandC2(dim, settings.smoothing_length)
+        self.particles = ParticleSet(dim, count)
+        self.cells = CellList(dim, settings.lower, settings.upper, settings.periodic, self.kernel.support, count)
+        self.physics = Physics(self.particles, self.cells, self.kernel, eos, transport, settings.physics)
+        self.integrator = VelocityVerlet(self.particles, self.cells, eos, settings.smoothing_length, settings.time_step)
+        self.time = 0.0
+        self.step_count = 0
+        self.dt = 0.0
+        self.dt_constraint = ""
+        self._initialise(particles, position)
+
+    def __repr__(self):
+        return (
+            f"Solver({self.particles!r}, {self.kernel!r}, eos={self.eos!r}, t={self.time:.6g} s, "
+            f"steps={self.step_count})"
+        )
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _initialise(self, particles: dict, position: np.ndarray) -> None:
+        p = self.particles
+        count = p.count
+        kind = np.broadcast_to(np.asarray(particles.get("kind", FLUID), dtype=np.int32), (count,))
+        fluid = kind == FLUID
+        mass = np.broadcast_to(np.asarray(particles["mass"], dtype=np.float64), (count,))
+        p.set("position", position)
+        p.set("velocity", particles.get("velocity", 0.0))
+        p.set("mass", mass)
+        p.set("kind", kind)
+        p.set("identity", np.arange(count, dtype=np.int32))
+        walls = ~fluid
+        for name in ("density", "pressure", "temperature"):
+            values = np.zeros(count)
+            if walls.any():
+                if name not in particles:
+                    raise ValueError(f"wall particles need '{name}'")
+                values[walls] = np.broadcast_to(np.asarray(particles[name], dtype=np.float64), (count,))[walls]
+            p.set(name, values)
+        mu_wall, lambda_wall = self.transport.evaluate(np.where(walls, p.get("temperature"), 1.0))
+        p.set("viscosity", np.where(walls, mu_wall, 0.0))
+        p.set("conductivity", np.where(kind == ADIABATIC_WALL, 0.0, np.where(walls, lambda_wall, 0.0)))
+        p.set("entropy", np.zeros(count))
+        self.cells.build(p)
+        if "entropy" in particles:
+            specific = np.broadcast_to(np.asarray(particles["entropy"], dtype=np.float64), (count,))
+            self._set_fluid_entropy(specific)
+        else:
+            # The EOS temperature depends on the summed density, which needs the
+            # cell order: sum density first (with any entropy), then invert T.
+            self.physics.update_density_and_state()
+            temperature = np.broadcast_to(np.asarray(particles["temperature"], dtype=np.float64), (count,))
+            order = p.get("identity")
+            rho = p.get("density")
+            specific = np.zeros(count)
+            kinds_now = p.get("kind")
+            f = kinds_now == FLUID
+            specific[f] = self.eos.entropy(rho[f], temperature[order][f])
+            self._set_fluid_entropy(specific, already_ordered=True)
+        self.physics.compute()
+        self.dt, self.dt_constraint = self.integrator.time_step()
+
+    def _set_fluid_entropy(self, specific: np.ndarray, already_ordered: bool = False) -> None:
+        p = self.particles
+        if not already_ordered:
+            specific = specific[p.get("identity")]
+        mass = p.get("mass")
+        kind = p.get("kind")
+        entropy = np.where(kind == FLUID, specific * mass, 0.0)
+        p.set("entropy", entropy)
+
+    # -- stepping ----------------------------------------------------------------------------------
+    def step(self) -> None:
+        """One velocity-Verlet step with the current dt, then the next dt."""
+        dt = self.dt
+        self.integrator.kick_drift(dt)
+        self.cells.build(self.particles)
+        self.physics.compute()
+        self.integrator.kick(dt)
+        self.time += dt
+        self.step_count += 1
+        self.dt, self.dt_constraint = self.integrator.time_step()
+
+    def run(self, steps: int | None = None, until: float | None = None) -> None:
+        """Advance ``steps`` steps, or until the time reaches ``until`` (the last
+        step is shortened to land on it)."""
+        if steps is None and until is None:
+            raise ValueError("give steps or until")
+        done = 0
+        while (steps is None or done < steps) and (until is None or self.time < until * (1 - 1e-12)):
+            if until is not None and self.time + self.dt > until:
+                self.dt = until - self.time
+            self.step()
+            done += 1
+
+    # -- inspection -------------------------------------------------------------------------------
+    def get(self, name: str, original_order: bool = True) -> np.ndarray:
+        """A per-particle field as NumPy, by default in the order of creation."""
+        values = self.particles.get(name)
+        if not original_order:
+            return values
+        result = np.empty_like(values)
+        result[self.particles.get("identity")] = values
+        return result
+
+    def totals(self) -> dict[str, float]:
+        """Conserved and monitored totals (NumPy sums: reproducible)."""
+        p = self.particles
+        kind = p.get("kind")
+        fluid = kind == FLUID
+        plates = kind == ISOTHERMAL_WALL
+        mass = p.get("mass")
+        velocity = p.get("velocity")
+        energy = self.physics.energy_terms()
+        entropy = p.get("entropy")
+        heat_to_plates = float(np.sum(p.get("temperature")[plates] * entropy[plates]))
+        totals = {
+            "time": self.time,
+            "mass": float(np.sum(mass[fluid])),
+            "kinetic_energy": float(np.sum(energy[:, 0])),
+            "internal_energy": float(np.sum(energy[:, 1])),
+            "potential_energy": float(np.sum(energy[:, 2])),
+            "wall_energy": float(np.sum(energy[:, 3])),
+            "entropy": float(np.sum(entropy[fluid])),
+            "heat_to_plates": heat_to_plates,
+        }
+        totals["total_energy"] = (
+            totals["kinetic_energy"] + totals["internal_energy"] + totals["potential_energy"] + totals["wall_energy"]
+        )
+        momentum = (mass[fluid, None] * velocity[fluid]).sum(axis=0)
+        for d in range(self.settings.dim):
+            totals[f"momentum_{'xyz'[d]}"] = float(momentum[d])
+        return totals
+
+    @property
+    def fluid_count(self) -> int:
+        return int(np.sum(self.particles.get("kind") == FLUID))
+
