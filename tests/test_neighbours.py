@@ -1,0 +1,91 @@
+"""Cell-list neighbour search against brute force (2-D and 3-D, with and
+without periodic wrap, particles exactly on cell faces)."""
+
+import numpy as np
+import pytest
+
+from rbcsph.geometry import jitter, periodic_lattice
+from rbcsph.neighbours import CellList
+from rbcsph.particles import ParticleSet
+
+COUNT = 600
+SUPPORT = 0.29  # not a multiple of any lattice spacing used below
+
+
+def brute_force_signatures(position, lower, upper, periodic, support):
+    """(count, sum j, sum j^2) of the neighbours of each particle, by all pairs."""
+    length = np.asarray(upper) - np.asarray(lower)
+    r = position[:, None, :] - position[None, :, :]
+    for axis, wrap in enumerate(periodic):
+        if wrap:
+            r[..., axis] -= length[axis] * np.floor(r[..., axis] / length[axis] + 0.5)
+    within = np.einsum("ijk,ijk->ij", r, r) < support * support
+    j = np.arange(len(position), dtype=np.float64)
+    return np.stack([within.sum(axis=1), within @ j, within @ (j * j)], axis=1)
+
+
+def arrangements(dim, lower, upper, cell_size, seed):
+    """Random, jittered-lattice and on-cell-face particle sets of COUNT particles."""
+    rng = np.random.default_rng(seed)
+    lower, upper = np.asarray(lower), np.asarray(upper)
+    yield "random", lower + rng.random((COUNT, dim)) * (upper - lower)
+    lattice, _ = periodic_lattice("square" if dim == 2 else "cubic", [int(np.ceil(COUNT ** (1 / dim)))] * dim, 0.1)
+    lattice = lower + jitter(lattice, 0.03, seed)[:COUNT] % (upper - lower)
+    yield "jittered", lattice
+    faces = lower + rng.random((COUNT, dim)) * (upper - lower)
+    # Put every coordinate of half the particles exactly on a cell face.
+    n_faces = np.floor((upper - lower) / cell_size).astype(int)
+    pick = rng.integers(0, n_faces + 1, size=(COUNT // 2, dim))
+    faces[: COUNT // 2] = np.minimum(lower + pick * cell_size, np.nextafter(upper, lower))
+    yield "faces", faces
+
+
+CONFIGURATIONS = [
+    (2, (0.0, 0.0), (1.0, 0.9), (False, False)),
+    (2, (-0.5, 0.0), (0.5, 1.1), (True, False)),
+    (2, (0.0, 0.0), (1.0, 1.0), (True, True)),
+    (3, (0.0, 0.0, 0.0), (1.0, 0.95, 0.9), (False, False, False)),
+    (3, (0.0, 0.0, 0.0), (1.0, 0.9, 1.2), (True, True, False)),
+]
+
+
+@pytest.mark.parametrize("dim, lower, upper, periodic", CONFIGURATIONS)
+def test_cell_list_equals_brute_force(dim, lower, upper, periodic):
+    particles = ParticleSet(dim, COUNT)
+    cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT)
+    assert all(size >= SUPPORT for size in cells.cell_size)
+    for name, position in arrangements(dim, lower, upper, np.asarray(cells.cell_size), seed=dim):
+        particles.set("position", position)
+        particles.set("identity", np.arange(COUNT))
+        cells.build(particles)
+        sorted_position = particles.get("position")
+        # The permutation is a permutation and carries the identity along.
+        identity = particles.get("identity")
+        assert np.array_equal(np.sort(identity), np.arange(COUNT))
+        np.testing.assert_array_equal(sorted_position, position[identity])
+        expected = brute_force_signatures(sorted_position, lower, upper, periodic, SUPPORT)
+        got = cells.neighbour_signatures(particles)
+        np.testing.assert_array_equal(got, expected, err_msg=f"row-range iterator, {name}")
+        counts, table = cells.neighbour_table(particles, 400)
+        np.testing.assert_array_equal(counts, expected[:, 0], err_msg=f"cell scan, {name}")
+
+
+def test_cells_are_in_order_and_reproducible():
+    """Counting sort keeps creation order inside a cell: two builds agree bitwise."""
+    particles = ParticleSet(2, COUNT)
+    cells = CellList(2, (0.0, 0.0), (1.0, 1.0), (True, True), SUPPORT, COUNT)
+    position = np.random.default_rng(5).random((COUNT, 2))
+    orders = []
+    for _ in range(2):
+        particles.set("position", position)
+        particles.set("identity", np.arange(COUNT))
+        cells.build(particles)
+        orders.append(particles.get("identity"))
+    np.testing.assert_array_equal(orders[0], orders[1])
+    start = cells.start.to_numpy()
+    assert start[0] == 0 and start[-1] == COUNT and np.all(np.diff(start) >= 0)
+
+
+def test_periodic_box_too_small_is_an_error():
+    with pytest.raises(ValueError, match="three kernel supports"):
+        CellList(2, (0.0, 0.0), (0.5, 1.0), (True, False), SUPPORT, 10)
