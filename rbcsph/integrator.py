@@ -4,6 +4,14 @@ and the adaptive time step of physics.md §6.
 The Lagrangian entropy S is kicked in half steps like the velocity; density is
 never integrated but recomputed by summation after the drift, which keeps the
 reversible part symplectic (physics.md §2).
+
+The dissipative rates depend on v and S, which at the force evaluation are
+only known at the half step. Evaluating them there makes the scheme first
+order (measured: the energy error halves, not quarters, when dt is halved).
+The rates are therefore evaluated at the predictions
+v* = v^(n+1/2) + dt/2 a^n and S* = S^(n+1/2) + dt/2 (dS/dt)^n, which are
+within O(dt^2) of the full-step values; without dissipation S* = S and the
+scheme is the plain symplectic velocity Verlet.
 """
 
 
@@ -22,11 +30,18 @@ class TimeStepLimits:
     C_heat h^2 rho c_V/lambda, C_force sqrt(h/|a|max)) (physics.md §6).
 
     ``fixed_dt`` [s] overrides the adaptive step; ``max_dt`` [s] caps it.
+
+    The diffusive factors are below physics.md's "typical" 0.125 because they
+    were measured: with the predicted rates (module docstring) a randomly
+    disturbed box is unstable above C_visc ~ 0.07 (2-D, hexagonal) and
+    C_heat ~ 0.13 (3-D, bcc); the central-force viscosity with its 2(d+2)
+    factor is the stiffer operator. In convection runs the acoustic limit is
+    10-30x smaller, so these factors rarely set dt.
     """
 
     cfl: float = 0.25
-    viscous: float = 0.125
-    heat: float = 0.125
+    viscous: float = 0.05
+    heat: float = 0.1
     force: float = 0.25
     fixed_dt: float | None = None
     max_dt: float = math.inf
@@ -47,6 +62,14 @@ CONSTRAINTS = ("acoustic", "viscous", "heat", "force", "fixed", "max_dt")
 class VelocityVerlet:
     """Kick-drift-kick integrator acting on the fluid particles of a ParticleSet."""
 
+    @ti.kernel
+    def synchronise_predictions(self):
+        """v* = v, S* = S: the rates at a state given at a full step (set-up, restart)."""
+        p = self.particles
+        for i in range(p.count):
+            p.velocity_predicted[i] = p.velocity[i]
+            p.entropy_predicted[i] = p.entropy[i]
+
     def __init__(self, particles, cells, eos, smoothing_length: float, limits: TimeStepLimits):
         self.particles = particles
         self.cells = cells
@@ -58,14 +81,17 @@ class VelocityVerlet:
 
     @ti.kernel
     def kick_drift(self, dt: float):
-        """v += dt/2 a, S += dt/2 dS/dt, then x += dt v (fluid); plates integrate S too,
-        which records the heat they exchange (T_w dS_w)."""
+        """v += dt/2 a, S += dt/2 dS/dt, x += dt v (fluid), and the predictions
+        v*, S* for the rates; plates integrate S too, which records the heat they
+        exchange (T_w dS_w)."""
         p = self.particles
         for i in range(p.count):
             if p.kind[i] == FLUID:
                 p.velocity[i] += 0.5 * dt * p.acceleration[i]
                 p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
                 p.position[i] = self.cells.wrap(p.position[i] + dt * p.velocity[i])
+                p.velocity_predicted[i] = p.velocity[i] + 0.5 * dt * p.acceleration[i]
+                p.entropy_predicted[i] = p.entropy[i] + 0.5 * dt * p.entropy_rate[i]
             elif p.kind[i] == ISOTHERMAL_WALL:
                 p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
 

@@ -27,7 +27,8 @@ class FieldSpec:
     unit: str
     shape: str = "scalar"
     dtype: str = "float"
-    state: bool = True  # part of the restartable state (checkpointed)
+    permuted: bool = True  # carried along when particles are put into cell order
+    checkpointed: bool = True  # part of the restartable state
     doc: str = ""
 
 
@@ -43,10 +44,17 @@ FIELDS = (
     FieldSpec("temperature", "K", doc="T_a from the EOS (fixed for walls)"),
     FieldSpec("viscosity", "Pa s", doc="mu(T_a)"),
     FieldSpec("conductivity", "W/(m K)", doc="lambda(T_a); 0 for adiabatic walls"),
-    FieldSpec("sound_speed", "m/s", state=False, doc="c_a from the EOS"),
-    FieldSpec("acceleration", "m/s^2", "vector", state=False, doc="dv_a/dt"),
-    FieldSpec("entropy_rate", "W/K", state=False, doc="dS_a/dt"),
-    FieldSpec("heat_flux", "W/m^2", "vector", state=False, doc="q_a of the two-step conduction form"),
+    FieldSpec("sound_speed", "m/s", permuted=False, checkpointed=False, doc="c_a from the EOS"),
+    # Rates are used by the first kick of the next step, before any reordering,
+    # and cannot be recomputed from the state alone (they saw the predicted
+    # velocity and entropy), so a checkpoint keeps them.
+    FieldSpec("acceleration", "m/s^2", "vector", permuted=False, doc="dv_a/dt"),
+    FieldSpec("entropy_rate", "W/K", permuted=False, doc="dS_a/dt"),
+    FieldSpec("heat_flux", "W/m^2", "vector", permuted=False, checkpointed=False, doc="q_a of the two-step form"),
+    # Full-step predictions v* = v^(n+1/2) + dt/2 a^n, S* = S^(n+1/2) + dt/2 dS/dt^n at
+    # which the rates are evaluated (second order with dissipation; see integrator).
+    FieldSpec("velocity_predicted", "m/s", "vector", checkpointed=False, doc="v* for the rates"),
+    FieldSpec("entropy_predicted", "J/K", checkpointed=False, doc="S* for the EOS and rates"),
 )
 
 
@@ -73,11 +81,10 @@ class ParticleSet:
         self._scratch_float = ti.field(float, count)
         self._scratch_int = ti.field(ti.i32, count)
         self._scratch_vector = ti.Vector.field(dim, float, count)
-        # Only the state is permuted: rates are recomputed after every rebuild.
-        state = [s for s in FIELDS if s.state]
-        self._float_fields = [getattr(self, s.name) for s in state if s.shape == "scalar" and s.dtype == "float"]
-        self._int_fields = [getattr(self, s.name) for s in state if s.dtype == "int"]
-        self._vector_fields = [getattr(self, s.name) for s in state if s.shape == "vector"]
+        moved = [s for s in FIELDS if s.permuted]
+        self._float_fields = [getattr(self, s.name) for s in moved if s.shape == "scalar" and s.dtype == "float"]
+        self._int_fields = [getattr(self, s.name) for s in moved if s.dtype == "int"]
+        self._vector_fields = [getattr(self, s.name) for s in moved if s.shape == "vector"]
 
     def _allocate(self, spec: FieldSpec):
         if spec.shape == "vector":
@@ -102,12 +109,12 @@ class ParticleSet:
         field.from_numpy(array)
 
     def state(self) -> dict[str, np.ndarray]:
-        """The restartable state (every field with ``state=True``)."""
-        return {s.name: self.get(s.name) for s in FIELDS if s.state}
+        """The restartable state (every checkpointed field), in the current order."""
+        return {s.name: self.get(s.name) for s in FIELDS if s.checkpointed}
 
     def load_state(self, state: dict[str, np.ndarray]) -> None:
         for spec in FIELDS:
-            if spec.state:
+            if spec.checkpointed:
                 self.set(spec.name, state[spec.name])
 
     # -- reordering ------------------------------------------------------------

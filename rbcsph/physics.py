@@ -27,19 +27,28 @@ class PhysicsOptions:
     background_pressure : float
         p_background [Pa]; the force uses p - p_ref + p_background (physics.md §2).
     conduction : {"pairwise", "two_step", "off"}
-        "pairwise" is the one-step Brookshaw/Cleary-Monaghan form written for
-        entropy, which damps every temperature mode; "two_step" the seed's
-        flux-then-divergence form (1.36)-(1.37), which leaves the lattice
-        checkerboard mode undamped.
+        "pairwise" (default) is the one-step Brookshaw/Cleary-Monaghan form
+        written for entropy, which damps every temperature mode; "two_step" is
+        the seed's flux-then-divergence form (1.36)-(1.37). Measured on a
+        square lattice at h = 1.5 dr (tests/test_checkerboard.py): the
+        checkerboard mode T0 + dT (-1)^(i+j) has rate 1e-31 kappa/h^2 (zero to
+        round-off) under "two_step" and is unchanged after 4 kernel diffusion
+        times h^2/kappa; "pairwise" damps it at 6.46 kappa/h^2. Both forms give
+        a long temperature wave within 2 % of kappa k^2 (tests/test_waves.py);
+        "two_step" costs an extra neighbour pass.
     viscosity : bool
         Central-force viscous force with factor 2(d+2) and entropy production
         with (d+2) (physics.md §3).
+    pressure_force : bool
+        The reversible pressure force; switched off only to test the
+        dissipative operators in isolation.
     """
 
     gravity: tuple = (0.0, 0.0)
     background_pressure: float = 0.0
     conduction: str = "pairwise"
     viscosity: bool = True
+    pressure_force: bool = True
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
@@ -81,7 +90,7 @@ class Physics:
                 acc = ti.Vector([0.0])
                 self.cells.for_each_neighbour(i, p.position, self.density_pair, acc)
                 rho = acc[0]
-                s = p.entropy[i] / p.mass[i]
+                s = p.entropy_predicted[i] / p.mass[i]
                 temperature = self.eos.temperature(rho, s)
                 p.density[i] = rho
                 p.pressure[i] = self.eos.pressure(rho, s)
@@ -122,9 +131,11 @@ class Physics:
             rho_i, rho_j = p.density[i], p.density[j]
             volume_i, volume_j = m_i / rho_i, m_j / rho_j
             # Entropic pressure force (1.32): -m_a m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
-            pressure_i = p.pressure[i] + self.pressure_shift
-            pressure_j = p.pressure[j] + self.pressure_shift
-            force = -m_i * m_j * (pressure_i / (rho_i * rho_i) + pressure_j / (rho_j * rho_j)) * w * r_ij
+            force = ti.Vector.zero(float, self.dim)
+            if ti.static(self.options.pressure_force):
+                pressure_i = p.pressure[i] + self.pressure_shift
+                pressure_j = p.pressure[j] + self.pressure_shift
+                force = -m_i * m_j * (pressure_i / (rho_i * rho_i) + pressure_j / (rho_j * rho_j)) * w * r_ij
             heat = 0.0
             if ti.static(self.options.viscosity):
                 force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j)
@@ -151,7 +162,7 @@ class Physics:
         """
         p = self.particles
         mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
-        v_ij = p.velocity[i] - p.velocity[j]
+        v_ij = p.velocity_predicted[i] - p.velocity_predicted[j]
         projection = v_ij.dot(r_ij)
         half = self.viscous_factor * mu * volume_i * volume_j * projection * w / r2
         return 2.0 * half * r_ij, -half * projection

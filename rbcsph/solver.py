@@ -123,6 +123,7 @@ class Solver:
         else:
             # The EOS temperature depends on the summed density, which needs the
             # cell order: sum density first (with any entropy), then invert T.
+            self.integrator.synchronise_predictions()
             self.physics.update_density_and_state()
             temperature = np.broadcast_to(np.asarray(particles["temperature"], dtype=np.float64), (count,))
             order = p.get("identity")
@@ -132,8 +133,43 @@ class Solver:
             f = kinds_now == FLUID
             specific[f] = self.eos.entropy(rho[f], temperature[order][f])
             self._set_fluid_entropy(specific, already_ordered=True)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Recompute density, state, rates and dt from a state given at a full step
+        (after set-up or after editing fields by hand)."""
+        self.integrator.synchronise_predictions()
         self.physics.compute()
         self.dt, self.dt_constraint = self.integrator.time_step()
+
+    def adjust_masses(self, density, iterations: int = 4) -> np.ndarray:
+        """Scale fluid masses so that the summed density matches ``density``.
+
+        ``density`` is a value or a function of the (N, d) positions (creation
+        order). Each pass sets m_a <- m_a rho_target(x_a) / rho_a and re-sums; the
+        entropy is rescaled with the mass so that s = S/m is unchanged. On a lattice
+        the kernel sum exceeds 1/dr^d by ~0.5 %, and matching the density removes
+        the pressure offset P that would give the lattice a spurious shear
+        stiffness (SPH particles resist shearing with a modulus ~ P). Returns the
+        final relative density error (max over fluid).
+        """
+        p = self.particles
+        error = np.inf
+        for _ in range(iterations):
+            fluid = p.get("kind") == FLUID
+            if callable(density):
+                target = np.asarray(density(p.get("position")), dtype=np.float64)
+            else:
+                target = np.broadcast_to(np.asarray(density, dtype=np.float64), (p.count,))
+            rho = p.get("density")
+            factor = np.where(fluid, target / np.where(fluid, rho, 1.0), 1.0)
+            p.set("mass", p.get("mass") * factor)
+            p.set("entropy", p.get("entropy") * factor)
+            self.integrator.synchronise_predictions()
+            self.physics.update_density_and_state()
+            error = float(np.max(np.abs(p.get("density")[fluid] / target[fluid] - 1.0)))
+        self.refresh()
+        return error
 
     def _set_fluid_entropy(self, specific: np.ndarray, already_ordered: bool = False) -> None:
         p = self.particles

@@ -1,0 +1,170 @@
+"""Throughput of the full rbcsph step (not a test).
+
+One step = kick-drift, cell-list rebuild with reordering, density summation and
+EOS, the fused rates pass (pressure force, viscosity, conduction) and kick, on
+a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 1.5 dr,
+isobaric linear-law fluid). Prints particle-steps per second and writes JSON.
+
+    python benchmarks/throughput.py                 # the standard set, f64 and f32
+    python benchmarks/throughput.py --quick         # a seconds-long smoke run
+    python benchmarks/throughput.py --threads 1 --precision f64 --sizes 2d:80000
+
+Each (precision) runs in its own process because Taichi's precision is fixed
+at initialisation. Timings are the best of several chunks: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SIZES = ("2d:10000", "2d:40000", "2d:160000", "3d:30000")
+RESULTS = Path(__file__).with_name("results")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    dim, count = text.lower().split(":")
+    return int(dim.rstrip("d")), int(float(count))
+
+
+def lattice_cells(dim: int, count: int) -> tuple[int, ...]:
+    """Lattice cells for about ``count`` particles in a box of aspect 2 (2-D) or 2:1:1 (3-D)."""
+    if dim == 2:  # hexagonal: two particles per cell, cell aspect sqrt(3)
+        rows = max(4, round(math.sqrt(count / 2 / (2 * math.sqrt(3)))))
+        return (max(6, round(count / 2 / rows)), rows)
+    side = max(4, round((count / 2 / 2) ** (1 / 3)))
+    return (2 * side, side, side)
+
+
+def measure(dim: int, count: int, steps: int, chunks: int) -> dict:
+    """Time the full step in this process (Taichi already initialised)."""
+    import numpy as np
+    import taichi as ti
+
+    from rbcsph.boxes import periodic_box
+    from rbcsph.eos import IsobaricEOS, LinearLaw
+    from rbcsph.integrator import TimeStepLimits
+    from rbcsph.physics import PhysicsOptions
+    from rbcsph.transport import ConstantTransport
+
+    eos = IsobaricEOS(
+        LinearLaw(density=1.0, expansion=0.02, heat_capacity=1.0, reference_temperature=1.0),
+        pressure=1.0,
+        sound_speed=1.0,
+    )
+    transport = ConstantTransport(0.01, 0.01)
+    start = time.perf_counter()
+    solver = periodic_box(
+        eos,
+        transport,
+        lattice_cells(dim, count),
+        spacing=1.0,
+        temperature=lambda x: 1.0 + 0.05 * np.sin(2 * np.pi * x[:, 0] / x[:, 0].max()),
+        velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
+        jitter_fraction=0.2,
+        seed=1,
+        physics=PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05),
+        time_step=TimeStepLimits(fixed_dt=0.05),
+    )
+    solver.step()
+    ti.sync()
+    first_step = time.perf_counter() - start
+    n = solver.particles.count
+    timings = []
+    for _ in range(chunks):
+        ti.sync()
+        t0 = time.perf_counter()
+        solver.run(steps=steps)
+        ti.sync()
+        timings.append(time.perf_counter() - t0)
+    best = min(timings)
+    neighbours = solver.cells.neighbour_counts(solver.particles) - 1  # without self
+    return {
+        "dim": dim,
+        "particles": n,
+        "steps_per_chunk": steps,
+        "chunks": chunks,
+        "seconds_per_step": best / steps,
+        "particle_steps_per_second": n * steps / best,
+        "median_particle_steps_per_second": n * steps / sorted(timings)[len(timings) // 2],
+        "neighbours_per_particle": float(neighbours.mean()),
+        "setup_and_first_step_seconds": first_step,
+    }
+
+
+def worker(args) -> None:
+    from rbcsph.runtime import init_taichi
+
+    init_taichi("cpu", args.precision, threads=args.threads)
+    results = [measure(*parse_size(size), args.steps, args.chunks) for size in args.sizes]
+    print(json.dumps(results))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", nargs="+", default=list(DEFAULT_SIZES), help="e.g. 2d:40000 3d:30000")
+    parser.add_argument("--precision", nargs="+", default=["f64", "f32"], choices=["f64", "f32"])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--steps", type=int, default=20, help="steps per timed chunk")
+    parser.add_argument("--chunks", type=int, default=5, help="timed chunks (best is reported)")
+    parser.add_argument("--rounds", type=int, default=2, help="interleaved repetitions (A B A B)")
+    parser.add_argument("--quick", action="store_true", help="tiny sizes, one thread, f64: a smoke run")
+    parser.add_argument("--output", type=Path, default=RESULTS / "throughput.json")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        args.precision, args.threads = args.precision[0], args.threads[0]
+        worker(args)
+        return 0
+    if args.quick:
+        args.sizes, args.precision, args.threads = ["2d:2000"], ["f64"], [1]
+        args.steps, args.chunks, args.rounds = 5, 2, 1
+    best: dict[tuple, dict] = {}
+    # Interleave configurations (A B A B) so that load from other jobs hits all of them.
+    for round_index in range(args.rounds):
+        for precision in args.precision:
+            for threads in args.threads:
+                command = [sys.executable, __file__, "--worker", "--precision", precision, "--threads", str(threads),
+                           "--steps", str(args.steps), "--chunks", str(args.chunks), "--sizes", *args.sizes]  # fmt: skip
+                output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+                for result in json.loads(output.strip().splitlines()[-1]):
+                    result.update(precision=precision, threads=threads, round=round_index)
+                    key = (result["dim"], result["particles"], precision, threads)
+                    if key not in best or result["particle_steps_per_second"] > best[key]["particle_steps_per_second"]:
+                        best[key] = result
+                    print(
+                        f"round {round_index}: {result['dim']}-D N={result['particles']:>7d} {precision} "
+                        f"threads={threads}: {result['particle_steps_per_second'] / 1e6:6.3f} M particle-steps/s "
+                        f"({result['seconds_per_step'] * 1e3:7.2f} ms/step, "
+                        f"{result['neighbours_per_particle']:.1f} neighbours, "
+                        f"first step {result['setup_and_first_step_seconds']:.1f} s)",
+                        flush=True,
+                    )
+    runs = list(best.values())
+    report = {
+        "benchmark": "full rbcsph step, periodic box, jittered lattice, h = 1.5 dr",
+        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
+        "load_average": os.getloadavg(),
+        "runs": runs,
+    }
+    try:
+        import taichi
+
+        report["taichi"] = taichi.__version__
+    except Exception:  # noqa: BLE001 - informational only
+        pass
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(report, indent=2))
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,116 @@
+"""Exact bookkeeping in a periodic box (physics.md §2, §3).
+
+* total momentum is conserved to round-off with dissipation on;
+* the dissipative rates conserve energy pair by pair:
+  sum_a v_a . F_a^visc + T_a dS_a/dt = 0 to round-off;
+* total entropy never decreases;
+* with dissipation off the energy error is bounded and second order in dt;
+  with dissipation on it is second order as well (rates at predicted v*, S*).
+"""
+
+import numpy as np
+import pytest
+
+from rbcsph.boxes import box_length, periodic_box
+from rbcsph.eos import IsobaricEOS, LinearLaw
+from rbcsph.integrator import TimeStepLimits
+from rbcsph.physics import PhysicsOptions
+from rbcsph.transport import ConstantTransport
+
+CELLS = (32, 16)  # hexagonal lattice cells: 1024 particles, dr = 1 m
+LENGTH = box_length("hexagonal", CELLS, 1.0)
+
+
+def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jitter=0.05, seed=3):
+    """A fluid with smooth velocity and temperature waves (Mach ~ amplitude) on a
+    lattice jittered by ``jitter`` dr; c = 1 m/s, nu = kappa = 0.02 m^2/s."""
+    eos = IsobaricEOS(
+        LinearLaw(density=1.0, expansion=0.05, heat_capacity=1.0, reference_temperature=1.0),
+        pressure=1.0,
+        sound_speed=1.0,
+    )
+    k = 2 * np.pi / LENGTH
+
+    def velocity(x):
+        v = np.zeros_like(x)
+        v[:, 0] = amplitude * np.sin(k[1] * x[:, 1])
+        v[:, 1] = amplitude * np.cos(2 * k[0] * x[:, 0])
+        return v
+
+    return periodic_box(
+        eos,
+        ConstantTransport(0.02, 0.02),
+        CELLS,
+        1.0,
+        temperature=lambda x: 1.0 + 0.1 * np.sin(k[0] * x[:, 0]),
+        velocity=velocity,
+        jitter_fraction=jitter,
+        seed=seed,
+        physics=PhysicsOptions(
+            gravity=(0.0, 0.0),
+            viscosity=dissipation,
+            conduction="pairwise" if dissipation else "off",
+            background_pressure=0.05,
+            pressure_force=pressure_force,
+        ),
+        time_step=TimeStepLimits(fixed_dt=dt),
+    )
+
+
+def energy_error(solver, steps, every=10):
+    """Total energy minus its initial value, sampled every ``every`` steps."""
+    start = solver.totals()["total_energy"]
+    errors = []
+    for _ in range(steps // every):
+        solver.run(steps=every)
+        errors.append(solver.totals()["total_energy"] - start)
+    return np.asarray(errors)
+
+
+def test_momentum_and_entropy_with_dissipation():
+    solver = disturbed_box(0.05)
+    mass, velocity = solver.get("mass"), solver.get("velocity")
+    scale = np.sum(mass[:, None] * np.abs(velocity))
+    before = solver.totals()
+    entropy = [before["entropy"]]
+    for _ in range(40):
+        solver.run(steps=5)
+        entropy.append(solver.totals()["entropy"])
+    after = solver.totals()
+    for axis in "xy":
+        assert abs(after[f"momentum_{axis}"] - before[f"momentum_{axis}"]) < 1e-13 * scale
+    production = np.diff(entropy)
+    assert np.all(production > 0.0), f"entropy decreased: min step change {production.min():.3e} J/K"
+    assert after["mass"] == pytest.approx(before["mass"], rel=1e-14)
+
+
+def test_dissipative_rates_conserve_energy_pair_by_pair():
+    """With the pressure force off, m a = F_visc: sum v.F_visc + T dS/dt = 0."""
+    solver = disturbed_box(0.05, pressure_force=False)
+    power = solver.get("mass")[:, None] * solver.get("velocity") * solver.get("acceleration")
+    heating = solver.get("temperature") * solver.get("entropy_rate")
+    residual = power.sum() + heating.sum()
+    scale = np.abs(power).sum() + np.abs(heating).sum()
+    assert abs(residual) < 1e-12 * scale, f"residual {residual:.3e} of {scale:.3e}"
+    assert power.sum() < 0.0  # viscosity removes kinetic energy ...
+    assert solver.get("entropy_rate").sum() > 0.0  # ... and produces entropy
+
+
+def test_energy_without_dissipation_is_bounded_and_second_order():
+    solver = disturbed_box(0.005, dt=0.2, dissipation=False, jitter=0.0)
+    kinetic = solver.totals()["kinetic_energy"]
+    coarse = energy_error(solver, 2000)
+    fine = energy_error(disturbed_box(0.005, dt=0.1, dissipation=False, jitter=0.0), 4000)
+    assert np.abs(coarse).max() < 1e-3 * kinetic
+    # Bounded: the error of the second 1000 steps is no larger than of the first.
+    first, second = np.abs(coarse[:100]).max(), np.abs(coarse[100:]).max()
+    assert second < 1.3 * first, f"energy error grows: {first:.3e} -> {second:.3e}"
+    ratio = np.abs(coarse).max() / np.abs(fine).max()
+    assert ratio == pytest.approx(4.0, rel=0.1), f"dt-halving ratio {ratio:.3f}"
+
+
+def test_energy_with_dissipation_converges_with_dt():
+    coarse = energy_error(disturbed_box(0.05, dt=0.2), 500)
+    fine = energy_error(disturbed_box(0.05, dt=0.1), 1000)
+    ratio = np.abs(coarse).max() / np.abs(fine).max()
+    assert ratio == pytest.approx(4.0, rel=0.15), f"dt-halving ratio {ratio:.3f}"
