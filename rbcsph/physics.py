@@ -33,9 +33,10 @@ class PhysicsOptions:
         square lattice at h = 1.5 dr (tests/test_checkerboard.py): the
         checkerboard mode T0 + dT (-1)^(i+j) has rate 1e-31 kappa/h^2 (zero to
         round-off) under "two_step" and is unchanged after 4 kernel diffusion
-        times h^2/kappa; "pairwise" damps it at 6.46 kappa/h^2. Both forms give
-        a long temperature wave within 2 % of kappa k^2 (tests/test_waves.py);
-        "two_step" costs an extra neighbour pass.
+        times h^2/kappa; "pairwise" damps it at 6.46 kappa/h^2. For a long
+        temperature wave (wavelength ~69 dr) "pairwise" gives 0.988 (2-D,
+        hexagonal) and 0.984 (3-D, bcc) of kappa k^2, "two_step" 0.973 and
+        0.951; "two_step" also costs an extra neighbour pass.
     viscosity : bool
         Central-force viscous force with factor 2(d+2) and entropy production
         with (d+2) (physics.md §3).
