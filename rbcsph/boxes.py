@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import jitter, periodic_lattice
+from .geometry import DEFAULT_SMOOTHING_RATIO, jitter, periodic_lattice
 from .solver import Solver, SolverSettings
 
 
@@ -13,7 +13,7 @@ def periodic_box(
     transport,
     cells,
     spacing: float,
-    smoothing_ratio: float = 1.5,
+    smoothing_ratio: float = DEFAULT_SMOOTHING_RATIO,
     lattice: str | None = None,
     density: float | None = None,
     temperature=None,

@@ -7,9 +7,6 @@ filled in by :func:`_resolve`, so that a loaded ``Case`` holds no "auto" gaps:
 
 * ``name``: the file stem (``"case"`` for a dict without a file);
 * ``cell.depth_ratio`` (3-D): ``cell.aspect_ratio``;
-* ``numerics.sound_speed_factor``: 20 unless ``numerics.sound_speed`` is given;
-* ``numerics.background_pressure_factor``: 0.05 unless
-  ``numerics.background_pressure`` is given;
 * ``fluid.quadratic_fit`` / ``fluid.helium``: the default table for that EOS;
   ``fluid.quadratic_fit.preset``: ``"thesis_helium"`` without a coefficients file;
 * ``output.interval``: ``run.t_end / 20``;
@@ -17,7 +14,9 @@ filled in by :func:`_resolve`, so that a loaded ``Case`` holds no "auto" gaps:
 
 Sentinels that need the kernel or the EOS stay as documented values
 (``resolution.wall_layers = 0``, ``numerics.lennard_jones_strength = 0``,
-``fluid.reference_temperature = None``). A minimal case::
+``fluid.reference_temperature = None``, ``numerics.sound_speed_factor`` and
+``numerics.background_pressure_factor = None``: chosen by
+:func:`rbcsph.fluids.build_fluid` from the physics.md §4 limits). A minimal case::
 
     dim = 2
     [cell]
@@ -109,7 +108,7 @@ class Cell(_Section):
 
 class Resolution(_Section):
     particles_per_height: int = _f(..., "Fluid particles across the height, H / dr.", ge=8, le=2000)
-    smoothing_ratio: float = _f(1.5, "Smoothing length over spacing, h / dr.", ge=1.0, le=3.0)
+    smoothing_ratio: float = _f(1.7, "Smoothing length over spacing, h / dr (1.7: stable lattices, see rbcsph.geometry).", ge=1.0, le=3.0)
     lattice: Literal["auto", "hexagonal", "square", "bcc", "cubic"] = _f(
         "auto", "Initial lattice; auto = hexagonal (2-D) or bcc (3-D).")
     wall_layers: int = _f(0, "Wall particle layers; 0 = enough to fill the kernel support.", ge=0)
@@ -131,7 +130,7 @@ class StiffenedGas(_Section):
     sound_speed: float = _f(..., "Reference sound speed.", "m/s", gt=0)
     heat_capacity_v: float = _f(..., "Specific heat at constant volume c_V.", "J/(kg K)", gt=0)
     density: float = _f(..., "Reference density.", "kg/m^3", gt=0)
-    pressure: float = _f(..., "Stiffening pressure p_inf (any finite value).", "Pa")
+    pressure: float = _f(..., "Reference pressure p_0 at (density, s = 0), thesis (3.1)-(3.5).", "Pa")
 
 
 class QuadraticFit(_Section):
@@ -201,10 +200,11 @@ def _fluid_problems(f: Fluid) -> list[tuple[str, str]]:
 
 class Numerics(_Section):
     sound_speed: float | None = _f(None, "Artificial sound speed c (instead of sound_speed_factor).", "m/s", gt=0)
-    sound_speed_factor: float | None = _f(None, "c / U_ff, U_ff the free-fall velocity; default 20.", gt=1)
+    sound_speed_factor: float | None = _f(
+        None, "c / U_ff; default max(20, sqrt(20 / (alpha dT))) (physics.md §4 limits).", gt=1, le=10000)
     background_pressure: float | None = _f(None, "Background pressure (instead of the factor).", "Pa", ge=0)
-    background_pressure_factor: float | None = _f(None, "Background pressure / (rho0 c^2); default 0.05.",
-                                                  ge=0, le=10)
+    background_pressure_factor: float | None = _f(
+        None, "(p_bg - rho0 g L / 2) / (rho0 c^2); default 0.05, i.e. P >= 0.05 rho0 c^2 at the top.", ge=0, le=10)
     conduction: Literal["pairwise", "two_step"] = _f("pairwise", "Heat-conduction discretisation.")
     viscosity: bool = _f(True, "Physical viscosity on/off.")
     artificial_pressure: float = _f(0.0, "Monaghan tensile-instability epsilon; 0 = off.", ge=0, le=1)
@@ -212,8 +212,8 @@ class Numerics(_Section):
     lennard_jones: bool = _f(False, "Lennard-Jones wall repulsion on/off.")
     lennard_jones_strength: float = _f(0.0, "Lennard-Jones strength D; 0 = automatic.", "m^2/s^2", ge=0)
     cfl: float = _f(0.25, "Acoustic CFL number.", gt=0, le=1)
-    viscous_number: float = _f(0.125, "Viscous time-step number.", gt=0, le=1)
-    heat_number: float = _f(0.125, "Conduction time-step number.", gt=0, le=1)
+    viscous_number: float = _f(0.05, "Viscous time-step number (measured stability limit ~0.07).", gt=0, le=1)
+    heat_number: float = _f(0.1, "Conduction time-step number (measured stability limit ~0.13).", gt=0, le=1)
     force_number: float = _f(0.25, "Force (acceleration) time-step number.", gt=0, le=1)
     dt: float | None = _f(None, "Fixed time step instead of the adaptive one.", "s", gt=0)
 
@@ -229,7 +229,7 @@ class Initial(_Section):
     perturbation: Literal["random", "mode", "none"] = _f("random", "Initial temperature perturbation.")
     amplitude: float = _f(1e-3, "Perturbation amplitude in units of t_hot - t_cold.", ge=0)
     wavenumber: float = _f(3.117, "Wavenumber of the 'mode' perturbation.", "1/height", gt=0)
-    settle_time: float = _f(0.0, "Settling run before the perturbation.", "free-fall times", ge=0)
+    settle_time: float = _f(5.0, "Damped settling run before the perturbation; 0 = none.", "acoustic times L/c", ge=0, le=1000)
 
 
 class Run(_Section):
@@ -361,10 +361,6 @@ def _resolve(case: Case) -> Case:
     d = case.to_dict()
     if case.dim == 3:
         d["cell"].setdefault("depth_ratio", case.cell.aspect_ratio)
-    num = d["numerics"]
-    for key, default in (("sound_speed", 20.0), ("background_pressure", 0.05)):
-        if key not in num:
-            num.setdefault(f"{key}_factor", default)
     fluid = d["fluid"]
     if case.fluid.eos in ("quadratic_fit", "helium"):
         fluid.setdefault(case.fluid.eos, {})

@@ -7,7 +7,18 @@ physics.md §3). The hexagonal lattice in 2-D has isotropic fourth-rank lattice
 sums, which puts the same moment within 1 % for h/dr >= 1.3; in 3-D the
 body-centred cubic lattice is within 1.5 % at h/dr = 1.5 (simple cubic: 0.93).
 ``dr`` is always the mean spacing, (volume per particle)^(1/d).
+
+The smoothing ratio matters for stability: under a positive pressure P (the
+background pressure against tensile instability) a lattice can be an unstable
+equilibrium of the SPH energy. Measured in a periodic box at P = 0.25 rho c^2
+(benchmarked growth of 1e-6 noise over 120 dr/c): the hexagonal lattice grows
+by ~700x at h/dr = 1.45-1.5 and ~8x at 2.0 (alternate rows sliding), but stays
+at the noise level at 1.2-1.4 and 1.7-1.8 and 2.2; bcc grows at 1.4-1.5 and 2.0
+and is stable at 1.3 and 1.7-1.8; the square lattice grows slowly at 1.5 and is
+stable at 2.0. Hence the default h/dr = 1.7: stable on both default lattices,
+with viscosity and conductivity within 1 % of the input (tests/test_waves.py).
 """
+
 
 from __future__ import annotations
 
@@ -16,6 +27,8 @@ import math
 import numpy as np
 
 LATTICES = {2: ("hexagonal", "square"), 3: ("bcc", "cubic")}
+#: Default h / dr: see the module docstring for why not 1.5.
+DEFAULT_SMOOTHING_RATIO = 1.7
 
 
 def lattice_cell(kind: str, dim: int, spacing: float):

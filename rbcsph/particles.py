@@ -44,6 +44,9 @@ FIELDS = (
     FieldSpec("temperature", "K", doc="T_a from the EOS (fixed for walls)"),
     FieldSpec("viscosity", "Pa s", doc="mu(T_a)"),
     FieldSpec("conductivity", "W/(m K)", doc="lambda(T_a); 0 for adiabatic walls"),
+    FieldSpec("wall_axis", "1", dtype="int", doc="walls: axis of the wall normal"),
+    FieldSpec("wall_surface", "m", doc="walls: coordinate of the wall surface along wall_axis"),
+    FieldSpec("wall_side", "1", doc="walls: +1 if the fluid lies at larger coordinates, -1 smaller, 0 no image"),
     FieldSpec("sound_speed", "m/s", permuted=False, checkpointed=False, doc="c_a from the EOS"),
     # Rates are used by the first kick of the next step, before any reordering,
     # and cannot be recomputed from the state alone (they saw the predicted

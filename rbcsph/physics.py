@@ -43,6 +43,9 @@ class PhysicsOptions:
     pressure_force : bool
         The reversible pressure force; switched off only to test the
         dissipative operators in isolation.
+    wall_min_distance : float
+        Floor [m] of a fluid particle's distance to a wall surface in the wall
+        image factor (see :meth:`Physics.wall_factor`); about a quarter spacing.
     """
 
     gravity: tuple = (0.0, 0.0)
@@ -50,6 +53,7 @@ class PhysicsOptions:
     conduction: str = "pairwise"
     viscosity: bool = True
     pressure_force: bool = True
+    wall_min_distance: float = 0.0
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
@@ -121,6 +125,32 @@ class Physics:
 
     # -- rates: pressure force, viscosity, conduction, in one pass ------------------------------
     @ti.func
+    def wall_factor(self, fluid, wall):
+        """beta = 1 + d_w / d_f for a fluid-wall pair, 1 for a wall without image.
+
+        The wall particle at depth d_w behind the wall surface stands in for the
+        image of the fluid particle at distance d_f in front of it: an image
+        velocity -(d_w/d_f) v_f (no slip at the surface) and, on a plate, an image
+        temperature T_w - (d_w/d_f)(T_f - T_w). Differences across the pair are then
+        beta (v_f - 0) and beta (T_f - T_w), exact for a linear profile through the
+        surface. With the plain wall value (beta = 1) the plate passes only about
+        half the conductive flux of a linear profile (measured: Nu = 0.50 in the
+        conduction state) and the wall slips.
+        """
+        p = self.particles
+        beta = 1.0
+        side = p.wall_side[wall]
+        if side != 0.0:
+            axis = p.wall_axis[wall]
+            depth, distance = 0.0, 0.0
+            for d in ti.static(range(self.dim)):
+                if axis == d:
+                    depth = side * (p.wall_surface[wall] - p.position[wall][d])
+                    distance = side * (p.position[fluid][d] - p.wall_surface[wall])
+            beta = 1.0 + ti.max(depth, 0.0) / ti.max(distance, self.options.wall_min_distance)
+        return beta
+
+    @ti.func
     def rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
         """acc[:dim] += m_a dv_a/dt contributions, acc[dim] += T_a dS_a/dt [W]."""
         p = self.particles
@@ -131,6 +161,11 @@ class Physics:
             m_i, m_j = p.mass[i], p.mass[j]
             rho_i, rho_j = p.density[i], p.density[j]
             volume_i, volume_j = m_i / rho_i, m_j / rho_j
+            beta = 1.0  # wall image factor, symmetric in the pair
+            if not fluid_j:
+                beta = self.wall_factor(i, j)
+            elif not fluid_i:
+                beta = self.wall_factor(j, i)
             # Entropic pressure force (1.32): -m_a m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
             force = ti.Vector.zero(float, self.dim)
             if ti.static(self.options.pressure_force):
@@ -139,12 +174,12 @@ class Physics:
                 force = -m_i * m_j * (pressure_i / (rho_i * rho_i) + pressure_j / (rho_j * rho_j)) * w * r_ij
             heat = 0.0
             if ti.static(self.options.viscosity):
-                force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j)
+                force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta)
                 force += force_v
                 if fluid_i:
-                    heat += ti.select(fluid_j, heat_v, 2.0 * heat_v)
+                    heat += heat_v
             if ti.static(self.options.conduction == "pairwise"):
-                heat += self.conduction_pair(i, j, w, volume_i, volume_j)
+                heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j)
             if ti.static(self.options.conduction == "two_step"):
                 if p.kind[i] != ADIABATIC_WALL and p.kind[j] != ADIABATIC_WALL:
                     heat -= volume_i * volume_j * (p.heat_flux[i] + p.heat_flux[j]).dot(r_ij) * w
@@ -153,25 +188,31 @@ class Physics:
             acc[self.dim] += heat
 
     @ti.func
-    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j):
+    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j, beta):
         """Central-force viscosity (Espanol-Revenga; physics.md §3).
 
         F_a = 2(d+2) mu V_a V_b ((v_a - v_b).e) e W'/r, and the heat
         T_a dS_a/dt = -(d+2) mu V_a V_b ((v_a - v_b).e)^2 W'/r >= 0 given to each
-        fluid particle of the pair; v . F + T dS/dt cancels pair by pair. Against a
-        (fixed) wall the fluid particle takes the whole dissipated power.
+        fluid particle of the pair: v . F + T dS/dt cancels pair by pair. Against a
+        wall the relative velocity is beta v_a (image velocity, see wall_factor) and
+        the fluid particle takes the whole dissipated power -v_a . F_a >= 0, so that
+        energy stays exact with fixed walls.
         """
         p = self.particles
         mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
-        v_ij = p.velocity_predicted[i] - p.velocity_predicted[j]
+        v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
         projection = v_ij.dot(r_ij)
         half = self.viscous_factor * mu * volume_i * volume_j * projection * w / r2
-        return 2.0 * half * r_ij, -half * projection
+        heat = -half * projection
+        if p.kind[j] != FLUID:
+            heat = -2.0 * half * p.velocity_predicted[i].dot(r_ij)
+        return 2.0 * half * r_ij, heat
 
     @ti.func
     def conduction_pair(self, i, j, w, volume_i, volume_j):
         """One-step Fourier conduction: T_a dS_a/dt = sum_b 2 lambda_ab V_a V_b (T_a - T_b) W'/r,
-        lambda_ab the harmonic mean (physics.md §3). Zero against adiabatic walls (lambda = 0)."""
+        lambda_ab the harmonic mean (physics.md §3); the caller multiplies by the wall
+        image factor. Zero against adiabatic walls (lambda = 0)."""
         p = self.particles
         lambda_i, lambda_j = p.conductivity[i], p.conductivity[j]
         lambda_sum = lambda_i + lambda_j

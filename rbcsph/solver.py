@@ -64,7 +64,9 @@ class Solver:
         ``entropy`` (specific entropy s [J/(kg K)], shape (N,)) or
         ``temperature`` (converted with the EOS at the summed density);
         optional ``velocity`` (N, dim), ``kind`` (N,). Wall particles need
-        ``density``, ``pressure`` and ``temperature`` (their fixed state).
+        ``density``, ``pressure`` and ``temperature`` (their fixed state) and
+        may give ``wall_axis``, ``wall_surface``, ``wall_side`` (the wall image,
+        see :meth:`rbcsph.physics.Physics.wall_factor`; default: none).
     """
 
     def __init__(self, settings: SolverSettings, eos, transport, particles: dict):
@@ -104,6 +106,9 @@ class Solver:
         p.set("mass", mass)
         p.set("kind", kind)
         p.set("identity", np.arange(count, dtype=np.int32))
+        p.set("wall_axis", particles.get("wall_axis", 0))
+        p.set("wall_surface", particles.get("wall_surface", 0.0))
+        p.set("wall_side", particles.get("wall_side", 0.0))
         walls = ~fluid
         for name in ("density", "pressure", "temperature"):
             values = np.zeros(count)

@@ -55,9 +55,9 @@ def test_defaults_resolved(tmp_path):
     case = load_case(write(tmp_path, MINIMAL, "rb2d.toml"))
     assert case.name == "rb2d" and case.output.directory == "runs/rb2d"
     assert case.cell.height == 1.0 and case.cell.depth_ratio is None
-    assert case.resolution.smoothing_ratio == 1.5 and case.resolution.lattice == "auto"
-    assert case.numerics.sound_speed is None and case.numerics.sound_speed_factor == 20.0
-    assert case.numerics.background_pressure_factor == 0.05
+    assert case.resolution.smoothing_ratio == 1.7 and case.resolution.lattice == "auto"
+    assert case.numerics.sound_speed is None and case.numerics.sound_speed_factor is None
+    assert case.numerics.background_pressure_factor is None  # chosen by rbcsph.fluids
     assert case.output.interval == pytest.approx(50.0 / 20)
     assert case.fluid.gravity == 9.81 and case.fluid.pressure == 1e5
     assert case.fluid.reference_temperature is None

@@ -1,7 +1,7 @@
 """Effective viscosity and conductivity from decaying waves in a periodic box
 (physics.md §3): a shear wave v_y = U sin(k x) must decay at nu k^2 and a
 temperature wave T = T0 + dT sin(k x) at kappa k^2, within 3 %, in 2-D
-(hexagonal lattice) and 3-D (bcc lattice) at h/dr = 1.5.
+(hexagonal lattice) and 3-D (bcc lattice) at the default h/dr = 1.7.
 
 Both are measured twice: as the instantaneous rate of the operators (the
 Rayleigh quotient of dv/dt and dT/dt on the mode) and as the exponential decay
@@ -13,6 +13,7 @@ import pytest
 
 from rbcsph.boxes import box_length, periodic_box
 from rbcsph.eos import IsobaricEOS, LinearLaw
+from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
 from rbcsph.physics import PhysicsOptions
 from rbcsph.transport import ConstantTransport
 
@@ -20,10 +21,10 @@ KINEMATIC_VISCOSITY = 0.1  # m^2/s, with dr = 1 m
 DIFFUSIVITY = 0.1
 VELOCITY_AMPLITUDE = 1e-5
 TEMPERATURE_AMPLITUDE = 1e-3
-BOXES = {2: ("hexagonal", (64, 32)), 3: ("bcc", (20, 8, 8))}
+BOXES = {2: ("hexagonal", (64, 32)), 3: ("bcc", (20, 9, 9))}
 
 
-def make_wave_box(dim, lattice, cells, smoothing_ratio=1.5):
+def make_wave_box(dim, lattice, cells, smoothing_ratio=None):
     wavenumber = 2 * np.pi / box_length(lattice, cells, 1.0)[0]
     # Nearly incompressible, nearly no expansion: the two modes decouple.
     eos = IsobaricEOS(
@@ -43,7 +44,7 @@ def make_wave_box(dim, lattice, cells, smoothing_ratio=1.5):
         transport,
         cells,
         spacing=1.0,
-        smoothing_ratio=smoothing_ratio,
+        smoothing_ratio=smoothing_ratio or DEFAULT_SMOOTHING_RATIO,
         lattice=lattice,
         temperature=lambda x: 1.0 + TEMPERATURE_AMPLITUDE * np.sin(wavenumber * x[:, 0]),
         velocity=velocity,
@@ -111,7 +112,7 @@ def test_square_lattice_viscosity_is_anisotropic():
     """The measured lattice effect behind the default lattice choice: on a
     square lattice the central-force viscosity of an axis-aligned shear wave is
     0.88 of the input at h/dr = 1.5 (physics.md §3); conduction stays accurate."""
-    solver, k = make_wave_box(2, "square", (48, 48))
+    solver, k = make_wave_box(2, "square", (48, 48), smoothing_ratio=1.5)
     density = solver.get("density").mean()
     viscosity, conductivity = instantaneous_rates(solver, k)
     assert viscosity / (KINEMATIC_VISCOSITY / density * k * k) == pytest.approx(0.88, abs=0.01)

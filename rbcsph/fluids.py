@@ -1,0 +1,229 @@
+"""From a case to the fluid model: EOS, transport, and the numbers of RBC
+(physics.md §4, §7).
+
+    Ra = g alpha dT L^3 / (nu kappa),  Pr = nu / kappa,  kappa = lambda / (rho c_p),
+    U_ff = sqrt(g alpha dT L),  t_ff = L / U_ff,  t_kappa = L^2 / kappa.
+
+alpha, c_p and rho are those of the fluid at the mean plate temperature on the
+reference isobar; for the linear law they are its parameters, for other EOS
+they are measured from the EOS itself by finite differences along the isobar.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .eos import IsobaricEOS, LinearLaw, QuadraticFit, StiffenedGas
+from .transport import ConstantTransport
+
+
+class FluidError(ValueError):
+    """A case whose fluid cannot be built; ``key`` names the offending case key."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+        self.message = message
+
+
+@dataclass(frozen=True)
+class FluidModel:
+    """The fluid of a case and its characteristic numbers (SI units)."""
+
+    eos: object
+    transport: object
+    reference_pressure: float  # Pa, at mid-height
+    mean_temperature: float  # K
+    temperature_difference: float  # K
+    density: float  # kg/m^3 at (p_ref, T_mean)
+    expansion: float  # 1/K
+    heat_capacity_p: float  # J/(kg K)
+    viscosity: float  # Pa s
+    conductivity: float  # W/(m K)
+    gravity: float  # m/s^2
+    height: float  # m
+    sound_speed: float  # m/s, the (artificial or physical) c at the reference state
+    background_pressure: float  # Pa
+
+    @property
+    def kinematic_viscosity(self) -> float:
+        return self.viscosity / self.density
+
+    @property
+    def diffusivity(self) -> float:
+        return self.conductivity / (self.density * self.heat_capacity_p)
+
+    @property
+    def rayleigh(self) -> float:
+        nu_kappa = self.kinematic_viscosity * self.diffusivity
+        return self.gravity * self.expansion * self.temperature_difference * self.height**3 / nu_kappa
+
+    @property
+    def prandtl(self) -> float:
+        return self.kinematic_viscosity / self.diffusivity
+
+    @property
+    def free_fall_velocity(self) -> float:
+        return math.sqrt(self.gravity * self.expansion * self.temperature_difference * self.height)
+
+    @property
+    def free_fall_time(self) -> float:
+        u = self.free_fall_velocity
+        return self.height / u if u > 0 else math.inf
+
+    @property
+    def diffusion_time(self) -> float:
+        return self.height**2 / self.diffusivity
+
+    def summary(self) -> dict:
+        return {
+            "rayleigh": self.rayleigh,
+            "prandtl": self.prandtl,
+            "density": self.density,
+            "expansion": self.expansion,
+            "heat_capacity_p": self.heat_capacity_p,
+            "viscosity": self.viscosity,
+            "conductivity": self.conductivity,
+            "kinematic_viscosity": self.kinematic_viscosity,
+            "diffusivity": self.diffusivity,
+            "free_fall_velocity": self.free_fall_velocity,
+            "free_fall_time": self.free_fall_time,
+            "diffusion_time": self.diffusion_time,
+            "sound_speed": self.sound_speed,
+            "background_pressure": self.background_pressure,
+            "mean_temperature": self.mean_temperature,
+            "temperature_difference": self.temperature_difference,
+        }
+
+
+def isobaric_state(eos, pressure: float, temperature: float) -> tuple[float, float]:
+    """(rho, s) of the EOS at (p, T), by secant iteration on rho."""
+
+    def pressure_error(rho):
+        s = float(eos.entropy(np.array([rho]), np.array([temperature]))[0])
+        return float(eos.evaluate(np.array([rho]), np.array([s]))["pressure"][0]) - pressure, s
+
+    rho0 = getattr(eos, "reference_density", None) or 1.0
+    a, b = rho0, rho0 * 1.001
+    fa, _ = pressure_error(a)
+    for _ in range(60):
+        fb, s = pressure_error(b)
+        if fb == fa:
+            break
+        a, b, fa = b, b - fb * (b - a) / (fb - fa), fb
+        if abs(b - a) <= 1e-14 * abs(b):
+            break
+    _, s = pressure_error(b)
+    return b, s
+
+
+def isobaric_coefficients(eos, pressure: float, temperature: float) -> tuple[float, float, float]:
+    """(rho, alpha, c_p) at (p, T) by central differences along the isobar."""
+    step = 1e-4 * temperature
+    rho, s = isobaric_state(eos, pressure, temperature)
+    rho_hi, s_hi = isobaric_state(eos, pressure, temperature + step)
+    rho_lo, s_lo = isobaric_state(eos, pressure, temperature - step)
+    expansion = -(rho_hi - rho_lo) / (2 * step) / rho
+    heat_capacity = temperature * (s_hi - s_lo) / (2 * step)
+    return rho, expansion, heat_capacity
+
+
+def _linear(case, t_mean, delta_t):
+    f = case.fluid
+    t0 = f.reference_temperature or t_mean
+    law = LinearLaw(density=f.density, expansion=f.expansion, heat_capacity=f.heat_capacity, reference_temperature=t0)
+    density = f.density * (1.0 - f.expansion * (t_mean - t0))
+    return law, density, f.expansion, f.heat_capacity
+
+
+def build_fluid(case) -> FluidModel:
+    """EOS, transport and characteristic numbers of ``case`` (raises FluidError)."""
+    f, n = case.fluid, case.numerics
+    t_hot, t_cold = case.plates.t_hot, case.plates.t_cold
+    t_mean, delta_t = 0.5 * (t_hot + t_cold), t_hot - t_cold
+    height, gravity = case.cell.height, f.gravity
+    if f.eos == "linear":
+        law, density, expansion, heat_capacity = _linear(case, t_mean, delta_t)
+        eos_factory = lambda c: IsobaricEOS(law, pressure=f.pressure, sound_speed=c)
+        reference_pressure = f.pressure
+    elif f.eos == "stiffened_gas":
+        g = f.stiffened_gas
+        if n.sound_speed is not None:
+            raise FluidError("numerics.sound_speed", "the stiffened gas has its own sound speed (fluid.stiffened_gas.sound_speed)")
+        eos = StiffenedGas(density=g.density, pressure=g.pressure, sound_speed=g.sound_speed, gamma=g.gamma,
+                           heat_capacity_v=g.heat_capacity_v)  # fmt: skip
+        reference_pressure = g.pressure
+        density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
+        eos_factory = lambda c: eos
+    elif f.eos == "quadratic_fit":
+        if f.quadratic_fit.coefficients_file is not None:
+            raise FluidError("fluid.quadratic_fit.coefficients_file", "fitted coefficient files arrive with the helium issue")
+        eos = QuadraticFit.thesis_helium()
+        reference_pressure = eos.reference_pressure
+        density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
+        eos_factory = lambda c: eos
+    else:
+        raise FluidError("fluid.eos", "'helium' (CoolProp tables) is not available yet; use linear, stiffened_gas or quadratic_fit")
+    if not (expansion > 0 and heat_capacity > 0):
+        raise FluidError("fluid.eos", f"alpha = {expansion:.3g} 1/K, c_p = {heat_capacity:.3g} J/(kg K) at the mean state: no buoyancy")
+    viscosity, conductivity = _transport_coefficients(case, density, expansion, heat_capacity, delta_t)
+    free_fall = math.sqrt(gravity * expansion * delta_t * height)
+    if f.eos == "linear":
+        if n.sound_speed is not None:
+            sound_speed = n.sound_speed
+        elif free_fall > 0:
+            sound_speed = sound_speed_factor(n.sound_speed_factor, expansion * delta_t) * free_fall
+        else:
+            raise FluidError("numerics.sound_speed", "t_hot = t_cold or g = 0 gives no free-fall velocity: give numerics.sound_speed")
+        eos = eos_factory(sound_speed)
+    else:
+        eos = eos_factory(None)
+        sound_speed = float(eos.evaluate(np.array([density]), np.array([isobaric_state(eos, reference_pressure, t_mean)[1]]))["sound_speed"][0])
+    if n.background_pressure is not None:
+        background = n.background_pressure
+    else:
+        # P = p - p_ref + p_bg must stay positive up to the top plate, where the
+        # hydrostatic p is rho g L / 2 below p_ref (tensile instability otherwise).
+        factor = 0.05 if n.background_pressure_factor is None else n.background_pressure_factor
+        background = factor * density * sound_speed**2 + 0.5 * density * gravity * height
+    return FluidModel(
+        eos=eos,
+        transport=ConstantTransport(viscosity, conductivity),
+        reference_pressure=reference_pressure,
+        mean_temperature=t_mean,
+        temperature_difference=delta_t,
+        density=density,
+        expansion=expansion,
+        heat_capacity_p=heat_capacity,
+        viscosity=viscosity,
+        conductivity=conductivity,
+        gravity=gravity,
+        height=height,
+        sound_speed=sound_speed,
+        background_pressure=background,
+    )
+
+
+def sound_speed_factor(given, buoyancy: float) -> float:
+    """c / U_ff: given, or the smallest meeting physics.md §4 (a)-(c):
+    Mach <= 0.05 at |v| ~ 0.3 U_ff needs 20 (also makes Mach^2 / (alpha dT) small),
+    hydrostatic compression g L / c^2 <= 0.05 needs sqrt(20 / (alpha dT))."""
+    if given is not None:
+        return given
+    return max(20.0, math.sqrt(20.0 / buoyancy)) if buoyancy > 0 else 20.0
+
+
+def _transport_coefficients(case, density, expansion, heat_capacity, delta_t):
+    """mu and lambda: given, or from Ra and Pr (nu = sqrt(Pr g alpha dT L^3 / Ra), kappa = nu / Pr)."""
+    f = case.fluid
+    if f.viscosity is not None:
+        return f.viscosity, f.conductivity
+    buoyancy = f.gravity * expansion * delta_t * case.cell.height**3
+    if buoyancy <= 0:
+        raise FluidError("fluid.rayleigh", "Ra needs t_hot > t_cold and g > 0; give fluid.viscosity and fluid.conductivity instead")
+    nu = math.sqrt(f.prandtl * buoyancy / f.rayleigh)
+    kappa = nu / f.prandtl
+    return density * nu, density * heat_capacity * kappa

@@ -1,0 +1,114 @@
+"""Files of a run: atomic writes, the diagnostics CSV, checkpoints, summary.
+
+Every file that a reader may open while the run goes on, or after it was
+killed, is written to a temporary name in the same folder and renamed into
+place (``os.replace`` is atomic on POSIX), so it is always either the old or
+the new complete version. The CSV is appended line by line and flushed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+CHECKPOINT = "checkpoint.npz"
+DIAGNOSTICS = "diagnostics.csv"
+SUMMARY = "summary.json"
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path, data: dict) -> None:
+    """Atomically write ``data`` as JSON (NumPy scalars converted; NaN kept as NaN)."""
+    atomic_write_bytes(path, json.dumps(data, indent=2, default=_plain).encode() + b"\n")
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def save_checkpoint(path, arrays: dict, metadata: dict) -> None:
+    """Atomically write particle arrays and JSON metadata into one ``.npz``."""
+    import io
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays, __metadata__=np.frombuffer(json.dumps(metadata, default=_plain).encode(), np.uint8))
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def load_checkpoint(path) -> tuple[dict, dict]:
+    with np.load(path) as data:
+        arrays = {key: data[key] for key in data.files if key != "__metadata__"}
+        metadata = json.loads(bytes(data["__metadata__"]).decode())
+    return arrays, metadata
+
+
+class DiagnosticsLog:
+    """``diagnostics.csv``: one row per record, flushed at once.
+
+    Opening an existing log with ``resume_step`` keeps the rows up to that step
+    (the checkpoint's) and drops later ones, which a resumed run rewrites.
+    """
+
+    def __init__(self, path, columns, resume_step: int | None = None):
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        kept = []
+        if resume_step is not None and self.path.exists():
+            kept = [row for row in read_diagnostics_rows(self.path) if int(row["step"]) <= resume_step]
+        text = ",".join(self.columns) + "\n" + "".join(self._format(row) for row in kept)
+        atomic_write_bytes(self.path, text.encode())
+        self._stream = self.path.open("a", newline="")
+
+    def _format(self, row: dict) -> str:
+        values = []
+        for column in self.columns:
+            value = row[column]
+            values.append(repr(float(value)) if isinstance(value, (float, np.floating)) else str(value))
+        return ",".join(values) + "\n"
+
+    def append(self, row: dict) -> None:
+        self._stream.write(self._format(row))
+        self._stream.flush()
+
+    def close(self) -> None:
+        if not self._stream.closed:
+            self._stream.close()
+
+
+def read_diagnostics_rows(path) -> list[dict]:
+    with Path(path).open(newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def read_diagnostics(path) -> dict[str, np.ndarray]:
+    """The diagnostics CSV as a dict of float arrays, one per column."""
+    rows = read_diagnostics_rows(path)
+    if not rows:
+        return {}
+    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}

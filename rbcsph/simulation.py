@@ -1,0 +1,386 @@
+"""A Rayleigh-Benard run described by a case: set-up, time loop, outputs.
+
+    sim = Simulation(load_case("cases/quickstart.toml"), output="runs/quick")
+    summary = sim.run()
+
+Set-up (physics.md §5): the conduction temperature profile, hydrostatic
+pressure and density from the EOS, masses matched to that density, an
+optional damped settling run that lets the particles find the discrete
+equilibrium, then the seeded perturbation. The loop records diagnostics every
+``output.diagnostics_every`` steps and checkpoints every output interval;
+a resumed run continues bitwise like an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .cell import lattice_points, make_geometry
+from .diagnostics import COLUMNS, CellDiagnostics
+from .fluids import build_fluid
+from .integrator import TimeStepLimits
+from .io import CHECKPOINT, DIAGNOSTICS, SUMMARY, DiagnosticsLog, load_checkpoint, save_checkpoint, write_json
+from .particles import FLUID
+from .physics import PhysicsOptions
+from .solver import Solver, SolverSettings
+
+log = logging.getLogger(__name__)
+
+DEFAULT_LATTICE = {2: "hexagonal", 3: "bcc"}
+
+
+class Simulation:
+    """One convection run.
+
+    Parameters
+    ----------
+    case : rbcsph.case.Case
+    output : path, optional
+        Output folder (default: the case's ``output.directory``); None and
+        ``write=False`` keeps everything in memory.
+    write : bool
+        Write diagnostics, checkpoints and the summary.
+    initialise : bool
+        Settle and perturb (False when a checkpoint will be loaded).
+    """
+
+    def __init__(self, case, output=None, write: bool = True, initialise: bool = True):
+        self.case = case
+        self.fluid = build_fluid(case)
+        self.output = Path(output if output is not None else case.output.directory)
+        self.write = write
+        res = case.resolution
+        lattice = DEFAULT_LATTICE[case.dim] if res.lattice == "auto" else res.lattice
+        ratios = (case.cell.aspect_ratio,) if case.dim == 2 else (case.cell.aspect_ratio, case.cell.depth_ratio)
+        nominal_h = res.smoothing_ratio * case.cell.height / res.particles_per_height
+        self.geometry = make_geometry(case.dim, case.cell.height, ratios, case.cell.sides == "periodic",
+                                      res.particles_per_height, lattice, 2.0 * nominal_h, res.wall_layers)  # fmt: skip
+        self.smoothing_length = res.smoothing_ratio * self.geometry.spacing
+        self.solver, self.plate = self._build_solver()
+        self.diagnostics = CellDiagnostics(self.solver, self.fluid, self.geometry, self.plate)
+        self.wall_seconds = 0.0
+        self.status = "created"
+        if initialise:
+            self._settle()
+            self._perturb()
+
+    def __repr__(self):
+        return f"Simulation({self.case.name!r}, {self.solver!r})"
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _settings(self) -> SolverSettings:
+        c, n, g = self.case, self.case.numerics, self.geometry
+        periodic = (g.periodic,) * (c.dim - 1) + (False,)
+        gravity = (0.0,) * (c.dim - 1) + (-self.fluid.gravity,)
+        physics = PhysicsOptions(gravity=gravity, background_pressure=self.fluid.background_pressure,
+                                 conduction=n.conduction, viscosity=n.viscosity,
+                                 wall_min_distance=0.25 * min(g.spacings))  # fmt: skip
+        limits = TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number,
+                                fixed_dt=n.dt)  # fmt: skip
+        return SolverSettings(c.dim, self.smoothing_length, g.lower, g.upper, periodic, physics, limits)
+
+    def conduction_temperature(self, z: np.ndarray) -> np.ndarray:
+        """The conductive profile T_hot - dT z / L, held at the plate values beyond them."""
+        t_hot, t_cold = self.case.plates.t_hot, self.case.plates.t_cold
+        return np.clip(t_hot - (t_hot - t_cold) * z / self.geometry.height, t_cold, t_hot)
+
+    def hydrostatic_profile(self, z: np.ndarray, iterations: int = 30):
+        """Pressure and density of the conductive state in hydrostatic balance.
+
+        dp/dz = -rho(p, s(z)) g with p = p_ref at mid-height, solved by fixed-point
+        iteration on a fine grid (the contraction factor is g L / c^2 << 1).
+        """
+        eos, fluid = self.fluid.eos, self.fluid
+        grid = np.linspace(z.min(), z.max(), 4001)
+        temperature = self.conduction_temperature(grid)
+        density = np.full_like(grid, fluid.density)
+        for _ in range(iterations):
+            entropy = eos.entropy(density, temperature)
+            column = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(grid))])
+            mid = np.interp(0.5 * self.geometry.height, grid, column)
+            pressure = fluid.reference_pressure - fluid.gravity * (column - mid)
+            new_density = eos.density(pressure, entropy)
+            change = np.max(np.abs(new_density - density) / density)
+            density = new_density
+            if change < 1e-14:
+                break
+        return np.interp(z, grid, pressure), np.interp(z, grid, density)
+
+    def _build_solver(self):
+        position, kind, plate, wall_normals = lattice_points(self.geometry)
+        z = position[:, -1]
+        temperature = self.conduction_temperature(z)
+        temperature[plate < 0] = self.case.plates.t_hot
+        temperature[plate > 0] = self.case.plates.t_cold
+        pressure, density = self.hydrostatic_profile(z)
+        walls = kind != FLUID
+        # Walls: density of their own (fixed) temperature at the hydrostatic pressure.
+        entropy_walls = self.fluid.eos.entropy(density[walls], temperature[walls])
+        density[walls] = self.fluid.eos.density(pressure[walls], entropy_walls)
+        volume = self.geometry.particle_volume
+        particles = {
+            "position": position,
+            "kind": kind,
+            "mass": density * volume,
+            "temperature": temperature,
+            "density": density,
+            "pressure": pressure,
+            **wall_normals,
+        }
+        solver = Solver(self._settings(), self.fluid.eos, self.fluid.transport, particles)
+        solver.adjust_masses(lambda x: self.hydrostatic_profile(x[:, -1])[1])
+        return solver, plate
+
+    def _settle(self) -> None:
+        """Damped run of ``initial.settle_time`` acoustic times L/c, then back to rest.
+
+        The lattice in the hydrostatic state is not exactly the discrete
+        equilibrium (the SPH pressure gradient differs from the continuum one by
+        ~1 % inside and up to ~20 % of g in the rows next to a plate); a few
+        damped acoustic times let the particles shift the ~1e-3 spacing that
+        balances it, so that a fluid without a temperature difference stays at rest.
+        """
+        acoustic_time = self.geometry.height / self.fluid.sound_speed
+        duration = self.case.initial.settle_time * acoustic_time
+        if not duration > 0:
+            return
+        s = self.solver
+        damping_time = acoustic_time / math.pi  # the slowest acoustic mode, critically damped
+        while s.time < duration:
+            s.step()
+            s.particles.set("velocity", s.particles.get("velocity") * math.exp(-s.dt / damping_time))
+        self._reset_thermal_state()
+
+    def _reset_thermal_state(self, perturbation: np.ndarray | None = None) -> None:
+        """Rest, conduction profile (+ perturbation) at the current positions, clock at 0."""
+        s, p = self.solver, self.solver.particles
+        fluid = p.get("kind") == FLUID
+        z = p.get("position")[:, -1]
+        temperature = self.conduction_temperature(z)
+        if perturbation is not None:
+            temperature = temperature + perturbation
+        entropy = p.get("entropy")
+        specific = self.fluid.eos.entropy(p.get("density")[fluid], temperature[fluid])
+        entropy[fluid] = specific * p.get("mass")[fluid]
+        entropy[~fluid] = 0.0  # plates start with no absorbed heat
+        p.set("entropy", entropy)
+        p.set("velocity", 0.0)
+        s.time, s.step_count = 0.0, 0
+        s.refresh()
+
+    def _perturb(self) -> None:
+        init = self.case.initial
+        p = self.solver.particles
+        x = p.get("position")
+        amplitude = init.amplitude * self.fluid.temperature_difference
+        if init.perturbation == "none" or amplitude == 0.0:
+            perturbation = np.zeros(p.count)
+        elif init.perturbation == "random":
+            rng = np.random.default_rng(self.case.run.seed)
+            noise = rng.uniform(-1.0, 1.0, p.count)
+            perturbation = amplitude * noise[p.get("identity")]  # seeded by identity, not by order
+        else:
+            k = init.wavenumber / self.geometry.height
+            perturbation = amplitude * np.cos(k * x[:, 0]) * np.sin(np.pi * x[:, -1] / self.geometry.height)
+        self._reset_thermal_state(perturbation)
+
+    # -- information --------------------------------------------------------------------------
+    def info(self) -> dict:
+        """Particle counts, dimensionless numbers, time scales, dt and cost estimate."""
+        kind = self.solver.particles.get("kind")
+        fluid = self.fluid
+        dt, constraint = self.solver.dt, self.solver.dt_constraint
+        steps = math.ceil(self.case.run.t_end / dt)
+        if self.case.run.max_steps is not None:
+            steps = min(steps, self.case.run.max_steps)
+        n = int(kind.size)
+        speed_estimate = 0.3 * fluid.free_fall_velocity  # |v|max ~ 0.3 U_ff (physics.md §4)
+        info = {
+            "case": self.case.name,
+            "dim": self.case.dim,
+            "particles": n,
+            "fluid_particles": int(np.sum(kind == FLUID)),
+            "wall_particles": int(np.sum(kind != FLUID)),
+            "aspect_ratio": self.case.cell.aspect_ratio,
+            "spacing": self.geometry.spacing,
+            "smoothing_length": self.smoothing_length,
+            **fluid.summary(),
+            "expected_mach": speed_estimate / fluid.sound_speed,
+            "compression": fluid.gravity * self.geometry.height / fluid.sound_speed**2,
+            "dt": dt,
+            "dt_constraint": constraint,
+            "steps": steps,
+            "estimated_wall_seconds": steps * n / 2.0e6,  # ~2 M particle-steps/s on one core
+        }
+        info["warnings"] = self.warnings(info)
+        return info
+
+    def warnings(self, info: dict) -> list[str]:
+        """Legal but physically poor choices (physics.md §4 limits)."""
+        found = []
+        if info["expected_mach"] > 0.1:
+            found.append(f"expected Mach {info['expected_mach']:.3f} > 0.1: raise numerics.sound_speed_factor")
+        if info["compression"] > 0.05:
+            found.append(f"hydrostatic compression g L / c^2 = {info['compression']:.3f} > 0.05: raise the sound speed")
+        rayleigh = info["rayleigh"]
+        if rayleigh > 0 and math.isfinite(rayleigh):
+            boundary_layer = 0.5 * self.geometry.height / max(1.0, 0.14 * rayleigh ** (2 / 7))  # L / (2 Nu)
+            across = boundary_layer / self.geometry.spacing
+            if across < 4:
+                found.append(f"only {across:.1f} particles across the thermal boundary layer (< 4): raise resolution")
+        return found
+
+    # -- running ----------------------------------------------------------------------------------
+    def record(self) -> dict:
+        return self.diagnostics.record()
+
+    def run(self, progress=None, stop=None) -> dict:
+        """Advance to ``run.t_end`` (or ``run.max_steps``), writing outputs.
+
+        ``progress(record)`` is called at each diagnostics record; ``stop()``
+        returning True ends the run after the current step (interruptions).
+        """
+        from .case import write_resolved
+
+        case, s = self.case, self.solver
+        resume_step = s.step_count if s.step_count > 0 else None
+        log_file = None
+        if self.write:
+            self.output.mkdir(parents=True, exist_ok=True)
+            write_resolved(case, self.output)
+            log_file = DiagnosticsLog(self.output / DIAGNOSTICS, COLUMNS, resume_step=resume_step)
+        interval = case.output.interval
+        next_output = (math.floor(s.time / interval + 1e-9) + 1) * interval
+        outputs = getattr(self, "_outputs", 0)
+        self.status = "running"
+        started = time.perf_counter()
+        steps_at_start = s.step_count
+        try:
+            if log_file is not None and resume_step is None:
+                row = self.record()
+                log_file.append(row)
+            while s.time < case.run.t_end * (1 - 1e-12):
+                if case.run.max_steps is not None and s.step_count >= case.run.max_steps:
+                    break
+                if s.time + s.dt > case.run.t_end:
+                    s.dt = case.run.t_end - s.time
+                s.step()
+                if s.step_count % case.output.diagnostics_every == 0:
+                    row = self.record()
+                    if log_file is not None:
+                        log_file.append(row)
+                    if progress is not None:
+                        progress(row)
+                if s.time >= next_output * (1 - 1e-12):
+                    outputs += 1
+                    self._outputs = outputs
+                    next_output += interval
+                    if self.write and outputs % case.output.checkpoint_every == 0:
+                        self.save_checkpoint()
+                if stop is not None and stop():
+                    self.status = "interrupted"
+                    break
+            else:
+                self.status = "completed"
+            if self.status == "running":
+                self.status = "completed"  # max_steps reached
+        finally:
+            self.wall_seconds += time.perf_counter() - started
+            self._steps_this_run = s.step_count - steps_at_start
+            if log_file is not None:
+                log_file.close()
+        if self.write:
+            self.save_checkpoint()
+        summary = self.summary()
+        if self.write:
+            write_json(self.output / SUMMARY, summary)
+        return summary
+
+    def summary(self) -> dict:
+        import taichi as ti
+
+        from .io import read_diagnostics
+        from .runtime import current_settings
+
+        case, info = self.case, self.fluid.summary()
+        n = self.solver.particles.count
+        steps = getattr(self, "_steps_this_run", self.solver.step_count)
+        summary = {
+            "status": self.status,
+            "case": case.name,
+            "rayleigh": info["rayleigh"],
+            "prandtl": info["prandtl"],
+            "aspect_ratio": case.cell.aspect_ratio,
+            "dim": case.dim,
+            "particles": n,
+            "fluid_particles": self.diagnostics.solver.fluid_count,
+            "steps": self.solver.step_count,
+            "time": self.solver.time,
+            "t_end": case.run.t_end,
+            "wall_seconds": self.wall_seconds,
+            "particle_steps_per_second": n * steps / self.wall_seconds if self.wall_seconds > 0 else None,
+            "rbcsph_version": __version__,
+            "taichi_version": ".".join(str(v) for v in ti.__version__),
+        }
+        settings = current_settings()
+        if settings is not None:
+            summary.update(arch=settings.arch, precision=settings.precision, threads=settings.threads)
+        path = self.output / DIAGNOSTICS
+        if self.write and path.exists():
+            series = read_diagnostics(path)
+            if series:
+                start = case.run.t_end * (1.0 - case.output.average_window)
+                window = series["time"] >= start
+                summary["average_window_start"] = start
+                for name in ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds"):
+                    values = series[name][window]
+                    summary[f"{name}_mean"] = float(np.mean(values)) if values.size else None
+                summary["escaped_max"] = int(np.max(series["escaped"]))
+                summary["mach_max"] = float(np.max(series["mach_max"]))
+        summary["case_resolved"] = case.to_dict()
+        return summary
+
+    # -- checkpoints ------------------------------------------------------------------------------------
+    def save_checkpoint(self, path=None) -> Path:
+        path = Path(path) if path is not None else self.output / CHECKPOINT
+        s = self.solver
+        metadata = {
+            "time": s.time,
+            "step": s.step_count,
+            "dt": s.dt,
+            "dt_constraint": s.dt_constraint,
+            "outputs": getattr(self, "_outputs", 0),
+            "wall_seconds": self.wall_seconds,
+            "rbcsph_version": __version__,
+        }
+        save_checkpoint(path, s.particles.state(), metadata)
+        return path
+
+    def load_checkpoint(self, path=None) -> None:
+        path = Path(path) if path is not None else self.output / CHECKPOINT
+        arrays, metadata = load_checkpoint(path)
+        s = self.solver
+        s.particles.load_state(arrays)
+        s.time, s.step_count = metadata["time"], metadata["step"]
+        s.dt, s.dt_constraint = metadata["dt"], metadata["dt_constraint"]
+        self._outputs = metadata["outputs"]
+        self.wall_seconds = metadata["wall_seconds"]
+        # The cell list must see the checkpoint's order; the rates came with it.
+        s.cells._bin(s.particles.position)
+
+    @classmethod
+    def resume(cls, directory, overrides=()):
+        """Continue the run in ``directory`` from its checkpoint."""
+        from .case import load_case
+
+        directory = Path(directory)
+        case = load_case(directory / "case.resolved.toml", overrides)
+        simulation = cls(case, output=directory, initialise=False)
+        simulation.load_checkpoint()
+        return simulation

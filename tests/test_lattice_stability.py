@@ -1,0 +1,47 @@
+"""Stability of the starting lattice under a background pressure (rbcsph.geometry).
+
+With P = 0.25 rho c^2, a hexagonal lattice at h/dr = 1.5 is an unstable
+equilibrium (alternate rows start to slide: noise grows ~700x in 120 dr/c),
+while at the default h/dr = 1.7 the noise stays put. This test guards the
+default against a change that would bring the instability back.
+"""
+
+import numpy as np
+import pytest
+
+from rbcsph.boxes import periodic_box
+from rbcsph.eos import IsobaricEOS, LinearLaw
+from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
+from rbcsph.physics import PhysicsOptions
+from rbcsph.transport import ConstantTransport
+
+
+def noise_growth(smoothing_ratio, background=0.25, duration=120.0):
+    eos = IsobaricEOS(
+        LinearLaw(density=1.0, expansion=1e-6, heat_capacity=1.0, reference_temperature=1.0),
+        pressure=1.0,
+        sound_speed=1.0,
+    )
+    rng = np.random.default_rng(0)
+    solver = periodic_box(
+        eos,
+        ConstantTransport(1e-4, 1e-4),
+        (24, 12),
+        1.0,
+        smoothing_ratio=smoothing_ratio,
+        temperature=1.0,
+        velocity=lambda x: 1e-6 * rng.standard_normal(x.shape),
+        physics=PhysicsOptions(gravity=(0.0, 0.0), background_pressure=background),
+    )
+    start = np.abs(solver.get("velocity")).max()
+    solver.run(until=duration)
+    return np.abs(solver.get("velocity")).max() / start
+
+
+def test_default_lattice_is_stable_under_background_pressure():
+    assert DEFAULT_SMOOTHING_RATIO == pytest.approx(1.7)
+    assert noise_growth(DEFAULT_SMOOTHING_RATIO) < 3.0
+
+
+def test_hexagonal_lattice_at_h_1_5_is_unstable():
+    assert noise_growth(1.5) > 30.0
