@@ -134,8 +134,10 @@ class CellList:
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
     def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template()):
+        # ``xi`` already carries the periodic image shift of this range, so the
+        # inner loop needs no minimum-image arithmetic.
         for j in range(begin, end):
-            r_ij = self.minimum_image(xi - position[j])
+            r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
             if r2 < self.support * self.support:
                 pair(i, j, r_ij, r2, acc)
@@ -143,8 +145,9 @@ class CellList:
     @ti.func
     def for_each_neighbour(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
         """Call ``pair(i, j, r_ij, r2, acc)`` for every j within the support of i
-        (including j == i, with r2 == 0). Gather only: ``pair`` must write to
-        ``acc`` (a local passed by reference) and never to particle j.
+        (including j == i, with r2 == 0); r_ij = x_i - x_j with the periodic wrap.
+        Gather only: ``pair`` must write to ``acc`` (a local passed by reference)
+        and never to particle j.
 
         Valid only after :meth:`build` (particles in cell order).
         """
@@ -153,36 +156,42 @@ class CellList:
         nx = self.cells[0]
         for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
             row = ci
+            shifted = xi  # x_i moved by the period where the row wraps
             valid = True
             for d in ti.static(range(1, self.dim)):
                 c = ci[d] + offset[d - 1]
                 if ti.static(self.periodic[d]):
-                    c = (c + self.cells[d]) % self.cells[d]
+                    if c < 0:
+                        c += self.cells[d]
+                        shifted[d] += self.length[d]
+                    elif c >= self.cells[d]:
+                        c -= self.cells[d]
+                        shifted[d] -= self.length[d]
                 elif c < 0 or c >= self.cells[d]:
                     valid = False
                 row[d] = c
             if valid:
-                lo = ci[0] - 1
-                hi = ci[0] + 1
-                wrapped = -1  # a single cell across the periodic seam, if any
-                if lo < 0:
-                    lo = 0
-                    if ti.static(self.periodic[0]):
-                        wrapped = nx - 1
-                if hi > nx - 1:
-                    hi = nx - 1
-                    if ti.static(self.periodic[0]):
-                        wrapped = 0
+                lo = ti.max(ci[0] - 1, 0)
+                hi = ti.min(ci[0] + 1, nx - 1)
                 row[0] = lo
                 begin = self.start[self.linear_index(row)]
                 row[0] = hi
                 end = self.start[self.linear_index(row) + 1]
-                self._scan_range(i, xi, begin, end, position, pair, acc)
+                self._scan_range(i, shifted, begin, end, position, pair, acc)
                 if ti.static(self.periodic[0]):
+                    # The one x-cell across the seam, if the stencil reaches it.
+                    wrapped = -1
+                    image = shifted
+                    if ci[0] == 0:
+                        wrapped = nx - 1
+                        image[0] += self.length[0]
+                    elif ci[0] == nx - 1:
+                        wrapped = 0
+                        image[0] -= self.length[0]
                     if wrapped >= 0:
                         row[0] = wrapped
                         cell = self.linear_index(row)
-                        self._scan_range(i, xi, self.start[cell], self.start[cell + 1], position, pair, acc)
+                        self._scan_range(i, image, self.start[cell], self.start[cell + 1], position, pair, acc)
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func

@@ -103,6 +103,10 @@ class Physics:
                 p.sound_speed[i] = ti.sqrt(ti.max(self.eos.sound_speed_sq(rho, s), 0.0))
                 p.viscosity[i] = self.transport.viscosity(temperature)
                 p.conductivity[i] = self.transport.conductivity(temperature)
+            # Per-particle factors of the pair terms, so that the pair loop divides less.
+            rho_i = p.density[i]
+            p.volume[i] = p.mass[i] / rho_i
+            p.pressure_term[i] = (p.pressure[i] + self.pressure_shift) / (rho_i * rho_i)
 
     # -- two-step conduction, first step: q_a = -lambda grad T (1.36) -----------------------
     @ti.func
@@ -152,26 +156,22 @@ class Physics:
 
     @ti.func
     def rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
-        """acc[:dim] += m_a dv_a/dt contributions, acc[dim] += T_a dS_a/dt [W]."""
+        """acc[:dim] += dv_a/dt contributions [m/s^2], acc[dim] += T_a dS_a/dt [W]."""
         p = self.particles
         fluid_i = p.kind[i] == FLUID
         fluid_j = p.kind[j] == FLUID
         if r2 > 0.0 and (fluid_i or fluid_j):
             w = self.kernel.derivative_over_r(ti.sqrt(r2))  # W'_ab / r_ab <= 0
-            m_i, m_j = p.mass[i], p.mass[j]
-            rho_i, rho_j = p.density[i], p.density[j]
-            volume_i, volume_j = m_i / rho_i, m_j / rho_j
+            volume_i, volume_j = p.volume[i], p.volume[j]
             beta = 1.0  # wall image factor, symmetric in the pair
             if not fluid_j:
                 beta = self.wall_factor(i, j)
             elif not fluid_i:
                 beta = self.wall_factor(j, i)
-            # Entropic pressure force (1.32): -m_a m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
+            # Entropic pressure force (1.32) per unit mass: -m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
             force = ti.Vector.zero(float, self.dim)
             if ti.static(self.options.pressure_force):
-                pressure_i = p.pressure[i] + self.pressure_shift
-                pressure_j = p.pressure[j] + self.pressure_shift
-                force = -m_i * m_j * (pressure_i / (rho_i * rho_i) + pressure_j / (rho_j * rho_j)) * w * r_ij
+                force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
             heat = 0.0
             if ti.static(self.options.viscosity):
                 force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta)
@@ -202,11 +202,12 @@ class Physics:
         mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
         v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
         projection = v_ij.dot(r_ij)
-        half = self.viscous_factor * mu * volume_i * volume_j * projection * w / r2
-        heat = -half * projection
+        # half = (d+2) mu V_a V_b (v_ab . r) W'/r^3; returned force per unit mass (/ m_a).
+        common = self.viscous_factor * mu * volume_j * projection * w / r2
+        heat = -common * volume_i * projection
         if p.kind[j] != FLUID:
-            heat = -2.0 * half * p.velocity_predicted[i].dot(r_ij)
-        return 2.0 * half * r_ij, heat
+            heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
+        return (2.0 * common * volume_i / p.mass[i]) * r_ij, heat
 
     @ti.func
     def conduction_pair(self, i, j, w, volume_i, volume_j):
@@ -232,7 +233,7 @@ class Physics:
             acceleration = ti.Vector.zero(float, self.dim)
             if p.kind[i] == FLUID:
                 for d in ti.static(range(self.dim)):
-                    acceleration[d] = acc[d] / p.mass[i] + self.gravity[d]
+                    acceleration[d] = acc[d] + self.gravity[d]
             p.acceleration[i] = acceleration
             p.entropy_rate[i] = acc[self.dim] / p.temperature[i]
 

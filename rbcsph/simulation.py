@@ -66,6 +66,9 @@ class Simulation:
         self.diagnostics = CellDiagnostics(self.solver, self.fluid, self.geometry, self.plate)
         self.wall_seconds = 0.0
         self.status = "created"
+        #: Called as ``writer(simulation)`` at t = 0 and at every output interval
+        #: (e.g. :class:`rbcsph.output.ParticleWriter`).
+        self.writers = []
         if initialise:
             self._settle()
             self._perturb()
@@ -262,9 +265,11 @@ class Simulation:
         started = time.perf_counter()
         steps_at_start = s.step_count
         try:
-            if log_file is not None and resume_step is None:
-                row = self.record()
-                log_file.append(row)
+            if resume_step is None:
+                if log_file is not None:
+                    log_file.append(self.record())
+                for writer in self.writers:
+                    writer(self)
             while s.time < case.run.t_end * (1 - 1e-12):
                 if case.run.max_steps is not None and s.step_count >= case.run.max_steps:
                     break
@@ -281,6 +286,8 @@ class Simulation:
                     outputs += 1
                     self._outputs = outputs
                     next_output += interval
+                    for writer in self.writers:
+                        writer(self)
                     if self.write and outputs % case.output.checkpoint_every == 0:
                         self.save_checkpoint()
                 if stop is not None and stop():

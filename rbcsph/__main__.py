@@ -1,0 +1,3 @@
+from rbcsph.cli import main
+
+raise SystemExit(main())

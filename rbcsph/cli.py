@@ -1,0 +1,407 @@
+"""Command line: ``python -m rbcsph``.
+
+    python -m rbcsph CASE.toml [--out DIR] [--set KEY=VALUE ...] [--max-steps N]
+    python -m rbcsph --resume DIR [--max-steps N]
+    python -m rbcsph info CASE.toml [--json]
+    python -m rbcsph render OUT_DIR [--field both] [--every K] [--size WxH] [--movie FILE]
+    python -m rbcsph plot OUT_DIR
+
+Exit codes: 0 success, 1 failed run, 2 user error (one ``rbcsph: error:``
+line, no traceback), 130 / 143 interrupted by SIGINT / SIGTERM (a checkpoint
+is written first, so that ``--resume`` continues the run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from . import __version__
+from .case import CaseError, load_case
+
+# rbcsph.fluids imports Taichi (whose banner goes to stdout): it is imported
+# only once a case loaded, and its FluidError is looked up in _fluid_error.
+
+log = logging.getLogger("rbcsph")
+
+COMMANDS = ("run", "info", "render", "plot")
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class UserError(Exception):
+    """A problem the user can fix: reported as one line, exit code 2."""
+
+
+def _fluid_error(exc: BaseException) -> bool:
+    fluids = sys.modules.get("rbcsph.fluids")  # not imported: exc cannot be one
+    return fluids is not None and isinstance(exc, fluids.FluidError)
+
+
+# -- arguments ---------------------------------------------------------------------------
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 1280x720 (got {text!r})") from None
+    return width, height
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer (got {text!r})")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rbcsph", description="Rayleigh-Benard convection with entropic SPH.")
+    parser.add_argument("--version", action="version", version=f"rbcsph {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="{run,info,render,plot}")
+    engine = argparse.ArgumentParser(add_help=False)
+    engine.add_argument("--threads", type=_positive, metavar="N", help="CPU threads (default: Taichi's choice)")
+    engine.add_argument("--arch", choices=("cpu", "cuda", "vulkan"), default="cpu")
+    engine.add_argument("--precision", choices=("f64", "f32"), default="f64")
+    overrides = argparse.ArgumentParser(add_help=False)
+    overrides.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                           help="override a case key, e.g. --set run.t_end=10 (repeatable)")
+    running = argparse.ArgumentParser(add_help=False, parents=[engine, overrides])
+    running.add_argument("--max-steps", type=_positive, metavar="N", help="stop at step N (total, also on resume)")
+    running.add_argument("--no-progress", action="store_true", help="compact lines instead of a progress bar")
+
+    run = commands.add_parser("run", parents=[running], help="run a case (also: rbcsph CASE.toml)")
+    run.add_argument("case", help="case file (.toml)")
+    run.add_argument("--out", metavar="DIR", help="output folder (default: the case's output.directory)")
+    resume = commands.add_parser("resume", parents=[running], help=argparse.SUPPRESS)
+    resume.add_argument("--resume", required=True, metavar="DIR", help="continue the run in DIR from its checkpoint")
+    info = commands.add_parser("info", parents=[engine, overrides], help="set up a case and print its numbers")
+    info.add_argument("case")
+    info.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    render = commands.add_parser("render", help="render frames (and a movie) of a run")
+    render.add_argument("out_dir")
+    render.add_argument("--field", choices=("temperature", "velocity", "both"), default="both")
+    render.add_argument("--every", type=_positive, default=1, metavar="K", help="every K-th output")
+    render.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH")
+    render.add_argument("--movie", metavar="FILE")
+    plot = commands.add_parser("plot", help="plot the diagnostics of a run")
+    plot.add_argument("out_dir")
+    return parser
+
+
+def _normalise(argv: list[str]) -> list[str]:
+    """The bare forms ``CASE.toml ...`` and ``--resume DIR ...`` as subcommands."""
+    if not argv or argv[0] in COMMANDS or argv[0] in ("-h", "--help", "--version"):
+        return argv
+    if any(a == "--resume" or a.startswith("--resume=") for a in argv):
+        return ["resume", *argv]
+    if argv[0].endswith(".toml") or argv[0].startswith("-"):
+        return ["run", *argv]
+    return argv  # argparse reports the invalid command
+
+
+# -- helpers ------------------------------------------------------------------------------
+def _init_taichi(args) -> None:
+    """Import and start Taichi, keeping stdout for results (``info --json | jq``).
+
+    Taichi prints a banner to stdout on import and on ti.init. The import one is
+    switched off (the version is in summary.json); ti.init's goes to stderr.
+    Redirecting sys.stdout during the import instead would make Taichi wrap
+    every kernel call in a print-buffer flush (taichi/lang/shell.py).
+    """
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    from .runtime import init_taichi
+
+    with contextlib.redirect_stdout(sys.stderr):
+        init_taichi(args.arch, args.precision, args.threads)
+
+
+def _overrides(args) -> list[str]:
+    extra = [f"run.max_steps={args.max_steps}"] if getattr(args, "max_steps", None) is not None else []
+    return [*args.set, *extra]
+
+
+def _plain(value):
+    """JSON-safe copy: NumPy scalars to Python, NaN and inf to null."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "n/a"
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    return f"{seconds / 60:.3g} min" if seconds < 7200 else f"{seconds / 3600:.3g} h"
+
+
+def _warn(info: dict) -> None:
+    for text in info["warnings"]:
+        print(f"warning: {text}", file=sys.stderr)
+
+
+class _Progress:
+    """``progress(record)`` callback: a tqdm bar over simulated time, or a compact
+    line every ~10 % (of t_end, or of max_steps when that comes first)."""
+
+    def __init__(self, sim, bar: bool):
+        run, s = sim.case.run, sim.solver
+        self.t_end, self.max_steps, self.last = run.t_end, run.max_steps, None
+        self.started, self.start_step = time.perf_counter(), s.step_count
+        self.mark = math.floor(10 * self._fraction(s.time, s.step_count)) + 1
+        self.bar = None
+        if bar:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.t_end, initial=s.time, file=sys.stderr, dynamic_ncols=True,
+                            bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} s [{elapsed}<{remaining}{postfix}]")
+
+    def _fraction(self, t: float, step: int) -> float:
+        return max(t / self.t_end, step / self.max_steps if self.max_steps else 0.0)
+
+    def __call__(self, record: dict) -> None:
+        self.last = record
+        if self.bar is not None:
+            self.bar.update(record["time"] - self.bar.n)
+            self.bar.set_postfix(Nu_bottom=f"{record['nusselt_bottom']:.3f}", Nu_top=f"{record['nusselt_top']:.3f}",
+                                 Mach=f"{record['mach_max']:.3f}", escaped=record["escaped"], refresh=False)
+            return
+        fraction = self._fraction(record["time"], record["step"])
+        if fraction * 10 >= self.mark * (1 - 1e-9):
+            self.mark = math.floor(10 * fraction + 1e-9) + 1
+            print(f"{100 * fraction:3.0f} %  step {record['step']}  t = {record['time']:.4g} s  "
+                  f"Nu_bottom {record['nusselt_bottom']:.3f}  Nu_top {record['nusselt_top']:.3f}  "
+                  f"Mach {record['mach_max']:.3f}  escaped {record['escaped']}  "
+                  f"[{_duration(time.perf_counter() - self.started)}]", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class _Signals:
+    """SIGINT/SIGTERM set a flag that ``Simulation.run`` polls after each step;
+    a second signal aborts at once. The previous handlers come back on exit."""
+
+    def __init__(self):
+        self.received, self._old = None, {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():  # signal() works only there
+            for number in EXIT_SIGNAL:
+                self._old[number] = signal.signal(number, self._handle)
+        return self
+
+    def _handle(self, number, frame):
+        if self.received is not None:
+            raise KeyboardInterrupt
+        self.received = signal.Signals(number)
+        log.info("%s: stopping after the current step (again to abort)", self.received.name)
+
+    def __exit__(self, *exc):
+        for number, handler in self._old.items():
+            signal.signal(number, handler)
+
+
+def _attach_writers(sim) -> None:
+    """Particle frames (VTU/PVD) at every output, which ``render`` reads back."""
+    try:
+        from .output import ParticleWriter
+    except ImportError as exc:  # rbcsph.output or meshio missing: diagnostics only
+        log.warning("no particle frames: %s", exc)
+        return
+    writers = getattr(sim, "writers", None)
+    if writers is not None and not any(isinstance(w, ParticleWriter) for w in writers):
+        writers.append(ParticleWriter(sim.output, sim.case.output.write_walls))
+
+
+# -- commands -------------------------------------------------------------------------------
+def _run(args, resume: bool) -> int:
+    from .io import CHECKPOINT, SUMMARY, write_json
+
+    overrides = _overrides(args)
+    if resume:
+        directory = Path(args.resume)
+        if not (directory / CHECKPOINT).is_file():
+            raise UserError(f"{directory}: no {CHECKPOINT} to resume from")
+        load_case(directory / "case.resolved.toml", overrides)  # bad overrides fail before Taichi starts
+        _init_taichi(args)
+        from .simulation import Simulation
+
+        sim = Simulation.resume(directory, overrides)
+        print(f"resuming {directory} at step {sim.solver.step_count}, t = {sim.solver.time:.6g} s")
+    else:
+        case = load_case(args.case, overrides)
+        _init_taichi(args)
+        from .simulation import Simulation
+
+        sim = Simulation(case, output=args.out)
+    _attach_writers(sim)
+    info = sim.info()
+    _warn(info)
+    print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
+          f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
+
+    start_step = sim.solver.step_count
+    progress = _Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
+    started = time.perf_counter()
+    try:
+        with _Signals() as signals:
+            summary = sim.run(progress=progress, stop=lambda: signals.received is not None)
+    except KeyboardInterrupt:  # a second signal: no checkpoint of this state
+        progress.close()
+        print(f"rbcsph: aborted at t = {sim.solver.time:.6g} s; the last checkpoint is in {sim.output}",
+              file=sys.stderr)
+        return EXIT_SIGNAL[signals.received or signal.SIGINT]
+    except Exception as exc:
+        progress.close()
+        log.debug("run failed", exc_info=True)
+        reason = f"{type(exc).__name__}: {exc}"
+        if sim.write:  # the summary says why; the checkpoint stays the last good one
+            sim.status = "failed"
+            try:
+                write_json(sim.output / SUMMARY, {**sim.summary(), "error": reason})
+            except Exception:
+                log.debug("could not write the summary", exc_info=True)
+        print(f"rbcsph: run failed: {reason}", file=sys.stderr)
+        print(f"rbcsph: outputs up to the failure are in {sim.output}", file=sys.stderr)
+        return 1
+    progress.close()
+    wall = time.perf_counter() - started
+    steps = summary["steps"] - start_step
+    if summary["status"] == "interrupted":
+        print(f"interrupted at t = {summary['time']:.6g} s (step {summary['steps']}), "
+              f"resume with: python -m rbcsph --resume {sim.output}", file=sys.stderr)
+        return EXIT_SIGNAL[signals.received]
+    rate = steps * summary["particles"] / wall if wall > 0 else math.nan
+    print(f"{summary['status']}: step {summary['steps']}, t = {summary['time']:.6g} / {summary['t_end']:g} s, "
+          f"{steps} steps in {_duration(wall)} ({rate:.3g} particle-steps/s)")
+    if summary.get("nusselt_bottom_mean") is not None:
+        print(f"mean Nu (t >= {summary['average_window_start']:.4g} s): bottom {summary['nusselt_bottom_mean']:.4f}, "
+              f"top {summary['nusselt_top_mean']:.4f}, volume {summary['nusselt_volume_mean']:.4f}")
+    elif progress.last is not None:
+        last = progress.last
+        print(f"Nu at t = {last['time']:.4g} s (averaging window not reached): bottom {last['nusselt_bottom']:.4f}, "
+              f"top {last['nusselt_top']:.4f}, volume {last['nusselt_volume']:.4f}")
+    print(f"outputs in {sim.output}")
+    return 0
+
+
+def _info(args) -> int:
+    case = load_case(args.case, args.set)
+    _init_taichi(args)
+    from .simulation import Simulation
+
+    info = Simulation(case, write=False).info()
+    if args.json:
+        print(json.dumps(_plain(info), indent=2, allow_nan=False))
+        return 0
+    rows = [
+        ("case", f"{info['case']} ({info['dim']}-D, {case.cell.sides} sides)"),
+        ("particles", f"{info['particles']} ({info['fluid_particles']} fluid, {info['wall_particles']} wall)"),
+        ("Ra", f"{info['rayleigh']:.4g}"),
+        ("Pr", f"{info['prandtl']:.4g}"),
+        ("Gamma (aspect ratio)", f"{info['aspect_ratio']:g}"),
+        ("U_ff", f"{info['free_fall_velocity']:.4g} m/s"),
+        ("t_ff", f"{info['free_fall_time']:.4g} s"),
+        ("diffusion time L^2/kappa", f"{info['diffusion_time']:.4g} s"),
+        ("sound speed", f"{info['sound_speed']:.4g} m/s"),
+        ("expected Mach", f"{info['expected_mach']:.3g}"),
+        ("compression g L/c^2", f"{info['compression']:.3g}"),
+        ("dt", f"{info['dt']:.4g} s ({info['dt_constraint']})"),
+        ("steps", f"{info['steps']} (t_end = {case.run.t_end:g} s)"),
+        ("estimated wall time", _duration(info["estimated_wall_seconds"])),
+    ]
+    width = max(len(label) for label, _ in rows)
+    for label, value in rows:
+        print(f"{label:<{width}}  {value}")
+    for text in info["warnings"]:
+        print(f"warning: {text}")
+    return 0
+
+
+def _delegate(args, module: str, function: str, **kwargs) -> int:
+    """Call the renderer or plotter, imported only now (it needs matplotlib and co)."""
+    import importlib
+
+    out_dir = Path(args.out_dir)
+    if not out_dir.is_dir():
+        raise UserError(f"{out_dir}: no such output folder")
+    try:
+        target = getattr(importlib.import_module(f"rbcsph.{module}"), function)
+    except ModuleNotFoundError as exc:
+        what = "is not available in this version" if exc.name == f"rbcsph.{module}" else f"needs {exc.name!r}"
+        print(f"rbcsph: error: '{args.command}' {what} (rbcsph.{module}.{function})", file=sys.stderr)
+        return 1
+    except AttributeError:
+        print(f"rbcsph: error: '{args.command}' is not available yet (no rbcsph.{module}.{function})", file=sys.stderr)
+        return 1
+    try:
+        paths = target(out_dir, **kwargs)
+    except Exception as exc:
+        if isinstance(exc, (CaseError, FileNotFoundError)) or _fluid_error(exc):
+            raise
+        log.debug("%s failed", args.command, exc_info=True)
+        print(f"rbcsph: {args.command} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    for path in paths or ():
+        print(path)
+    return 0
+
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m rbcsph``; returns the exit code (module docstring)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _parser()
+    try:
+        args = parser.parse_args(_normalise(argv))
+    except SystemExit as exc:  # argparse: usage error (2) or --help (0)
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.INFO, format="%(levelname).1s %(name)s: %(message)s")
+    try:
+        if args.command in ("run", "resume"):
+            return _run(args, resume=args.command == "resume")
+        if args.command == "info":
+            return _info(args)
+        if args.command == "render":
+            fields = ("temperature", "velocity") if args.field == "both" else (args.field,)
+            return _delegate(args, "render", "render_run", fields=fields, every=args.every, size=args.size,
+                             movie=args.movie)
+        return _delegate(args, "plots", "plot_run")
+    except (CaseError, UserError) as exc:
+        print(f"rbcsph: error: {exc}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as exc:
+        print(f"rbcsph: error: {exc.filename or exc}: no such file", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # during set-up, before the handlers are in place
+        print("rbcsph: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if _fluid_error(exc):  # names the key, not the file
+            source = getattr(args, "case", None) or getattr(args, "resume", "")
+            print(f"rbcsph: error: {source}: {exc}", file=sys.stderr)
+            return 2
+        log.debug("set-up failed", exc_info=True)
+        print(f"rbcsph: run failed during set-up: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1

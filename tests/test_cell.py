@@ -1,0 +1,103 @@
+"""The convection cell against what physics demands of it (physics.md §5, §7):
+
+1. a fluid without a temperature difference, gravity on, side walls on, stays at rest;
+2. the conduction case stays linear with Nu = 1 at both plates, from the plate
+   heat rates over the exact conductive rate lambda dT A / L (no normalisation by
+   a measured static flux);
+3. the energy budget closes: the change of the fluid's total energy equals the
+   heat the plates gave it.
+"""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rbcsph.case import case_from_dict
+from rbcsph.diagnostics import profile
+from rbcsph.simulation import Simulation
+
+CASES = Path(__file__).parents[1] / "cases"
+
+
+def case_dict(name):
+    with (CASES / name).open("rb") as stream:
+        return tomllib.load(stream)
+
+
+def test_quiescent_box_stays_at_rest():
+    """T_hot = T_cold: max speed after one free-fall time of the matching
+    convective case (quickstart's fluid, U_ff = 7.0 cm/s) below 1e-3 U_ff."""
+    data = case_dict("quickstart.toml")
+    fluid = data["fluid"]
+    del fluid["rayleigh"], fluid["prandtl"]
+    matching = {"free_fall_velocity": 0.0700, "free_fall_time": 0.1428}  # Ra = 1e4 quickstart
+    case = case_from_dict(
+        data,
+        "quiescent",
+        [
+            "cell.sides=walls",
+            "cell.aspect_ratio=1.0",
+            "resolution.particles_per_height=16",
+            "plates.t_hot=300.0",
+            "plates.t_cold=300.0",
+            "fluid.viscosity=8.4e-6",
+            "fluid.conductivity=1.18e-2",
+            "numerics.sound_speed=1.4",
+            "initial.perturbation=none",
+        ],
+    )
+    simulation = Simulation(case, write=False)
+    solver = simulation.solver
+    speeds = []
+    while solver.time < matching["free_fall_time"]:
+        solver.run(steps=50)
+        speeds.append(np.linalg.norm(solver.get("velocity"), axis=1).max())
+    assert max(speeds) < 1e-3 * matching["free_fall_velocity"], f"max speed {max(speeds):.3e} m/s"
+    assert simulation.record()["escaped"] == 0
+
+
+@pytest.fixture(scope="module")
+def conduction_run():
+    case = case_from_dict(case_dict("conduction.toml"), "conduction", ["resolution.particles_per_height=16"])
+    simulation = Simulation(case, write=False)
+    simulation.solver.run(until=case.run.t_end)  # one diffusion time
+    return simulation
+
+
+def test_conduction_profile_is_linear(conduction_run):
+    sim = conduction_run
+    z, temperature = profile(sim.solver, sim.geometry.height, bins=sim.geometry.layers[-1])
+    expected = sim.conduction_temperature(z)
+    error = np.max(np.abs(temperature - expected)) / sim.fluid.temperature_difference
+    assert error < 0.01, f"profile error {error:.4f} dT"
+
+
+def test_conduction_nusselt_is_one(conduction_run):
+    record = conduction_run.record()
+    assert record["nusselt_bottom"] == pytest.approx(1.0, abs=0.03)
+    assert record["nusselt_top"] == pytest.approx(1.0, abs=0.03)
+    assert record["escaped"] == 0
+    assert record["max_speed"] < 1e-3 * conduction_run.fluid.free_fall_velocity
+
+
+def test_energy_budget_closes():
+    """Closed convecting box: E(t) - E(0) = heat given by the plates, within 1 %
+    of the heat that flowed through the cell."""
+    case = case_from_dict(
+        case_dict("quickstart.toml"),
+        "budget",
+        ["cell.sides=walls", "cell.aspect_ratio=1.0", "resolution.particles_per_height=16",
+         "initial.perturbation=random", "initial.amplitude=0.3"],  # fmt: skip
+    )
+    simulation = Simulation(case, write=False)
+    solver = simulation.solver
+    start = solver.totals()["total_energy"]
+    solver.run(until=2.0 * simulation.fluid.free_fall_time)
+    change = solver.totals()["total_energy"] - start
+    heat = simulation.diagnostics.plate_heat()  # absorbed by each plate
+    supplied = -(heat["bottom"] + heat["top"])
+    throughput = abs(heat["bottom"])
+    assert throughput > 0
+    assert abs(change - supplied) < 0.01 * throughput, f"dE = {change:.4e} J, plates gave {supplied:.4e} J"

@@ -1,0 +1,138 @@
+"""Command line: every case runs, user errors are one line with exit code 2,
+``info --json`` is valid JSON, render/plot delegate (in-process, see conftest)."""
+
+import json
+import math
+import re
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from rbcsph.cli import _normalise, main
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = sorted((ROOT / "cases").glob("*.toml"))
+QUICKSTART = ROOT / "cases" / "quickstart.toml"
+TINY = ["--set", "resolution.particles_per_height=12", "--set", "initial.settle_time=0.5"]
+INFO_KEYS = ("rayleigh", "prandtl", "particles", "free_fall_time", "diffusion_time", "sound_speed", "dt", "steps",
+             "estimated_wall_seconds")
+
+
+@pytest.fixture
+def no_taichi(monkeypatch):
+    """Fail if the command would start Taichi (bad input must be caught before)."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("init_taichi called")
+
+    monkeypatch.setattr("rbcsph.runtime.init_taichi", refuse)
+
+
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+def test_every_case_runs(path, tmp_path, capsys):
+    code = main([str(path), "--out", str(tmp_path), "--max-steps", "3", "--no-progress", *TINY])
+    err = capsys.readouterr().err
+    if code == 2 and "not available" in err:
+        pytest.skip(err.strip())
+    assert code == 0, err
+    for name in ("diagnostics.csv", "summary.json", "checkpoint.npz", "case.resolved.toml"):
+        assert (tmp_path / name).is_file(), name
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == 3
+
+
+def one_error_line(capsys, code):
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rbcsph: error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "extra, named",
+    [
+        (["--set", "cell.aspect=2"], "unknown key 'cell.aspect'"),
+        (["--set", "plates.t_cold=-1"], "plates.t_cold: must be > 0"),
+        (["--set", "run.t_end"], "expected section.key=value"),
+    ],
+)
+def test_bad_case_is_one_line(extra, named, tmp_path, capsys, no_taichi):
+    code = main([str(QUICKSTART), "--out", str(tmp_path), "--max-steps", "3", *extra])
+    line = one_error_line(capsys, code)
+    assert named in line and str(QUICKSTART) in line
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_missing_file_is_one_line(tmp_path, capsys, no_taichi):
+    missing = tmp_path / "missing.toml"
+    assert "no such file" in one_error_line(capsys, main([str(missing)]))
+    assert "no such file" in one_error_line(capsys, main(["info", str(missing), "--json"]))
+
+
+def test_resume_without_checkpoint(tmp_path, capsys, no_taichi):
+    assert "no checkpoint.npz" in one_error_line(capsys, main(["--resume", str(tmp_path)]))
+
+
+@pytest.mark.parametrize("argv", [["--max-steps", "0"], ["--threads", "x"], ["--arch", "tpu"], ["--bogus"]])
+def test_bad_arguments_exit_2(argv, capsys, no_taichi):
+    assert main([str(QUICKSTART), *argv]) == 2
+    assert "error:" in capsys.readouterr().err
+
+
+def test_command_forms():
+    assert _normalise(["a.toml", "--out", "x"]) == ["run", "a.toml", "--out", "x"]
+    assert _normalise(["--out", "x", "a.toml"]) == ["run", "--out", "x", "a.toml"]
+    assert _normalise(["--resume", "runs/a", "--max-steps", "9"])[0] == "resume"
+    assert _normalise(["--threads", "2", "--resume=runs/a"])[0] == "resume"
+    assert _normalise(["info", "a.toml"]) == ["info", "a.toml"]
+    assert _normalise(["--version"]) == ["--version"]
+    assert main(["--help"]) == 0
+
+
+def test_info(capsys, monkeypatch):
+    assert main(["info", str(QUICKSTART), "--json", *TINY]) == 0
+    info = json.loads(capsys.readouterr().out)  # stdout holds nothing else
+    assert all(key in info for key in INFO_KEYS)
+    assert info["rayleigh"] == pytest.approx(1e4) and info["particles"] > 0 and info["steps"] > 0
+
+    # Table and NaN handling on the same numbers, without a second set-up.
+    info.update(rayleigh=math.nan, free_fall_time=math.inf, warnings=["too coarse"])
+
+    class Stub:
+        def __init__(self, case, **kwargs):
+            pass
+
+        def info(self):
+            return dict(info)
+
+    monkeypatch.setattr("rbcsph.simulation.Simulation", Stub)
+    assert main(["info", str(QUICKSTART), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["rayleigh"] is None and again["free_fall_time"] is None
+    assert main(["info", str(QUICKSTART)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    rows = table[:-1]
+    assert table[-1] == "warning: too coarse" and len(rows) >= 14
+    assert rows[0].startswith("case ") and any(row.startswith("particles ") for row in rows)
+    assert len({re.search(r"  +(?=\S)", row).end() for row in rows}) == 1  # one value column
+
+def test_render_and_plot_delegate(tmp_path, capsys, monkeypatch):
+    calls = []
+    render = types.ModuleType("rbcsph.render")
+    render.render_run = lambda out_dir, **kwargs: calls.append((out_dir, kwargs)) or [out_dir / "movie.mp4"]
+    monkeypatch.setitem(sys.modules, "rbcsph.render", render)
+    assert main(["render", str(tmp_path), "--field", "velocity", "--every", "2", "--size", "640x360",
+                 "--movie", "m.mp4"]) == 0
+    assert calls == [(tmp_path, {"fields": ("velocity",), "every": 2, "size": (640, 360), "movie": "m.mp4"})]
+    assert capsys.readouterr().out.strip() == str(tmp_path / "movie.mp4")
+
+    monkeypatch.setitem(sys.modules, "rbcsph.plots", None)  # not written yet
+    assert main(["plot", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("rbcsph: error: 'plot' is not available") and len(err.splitlines()) == 1
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+    assert "no such output folder" in capsys.readouterr().err

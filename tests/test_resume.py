@@ -1,0 +1,118 @@
+"""Interrupt and resume: a resumed run equals the uninterrupted one bitwise.
+
+The time loop is deterministic (serial counting sort, gather-only pair sums,
+exact max/min reductions), a checkpoint holds every array that the next step
+reads (including the rates of the last force evaluation), and the particles
+keep their order through it; so the diagnostics CSV and the final state must
+match to the last bit, not to a tolerance.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rbcsph.cli import main
+from rbcsph.io import load_checkpoint, read_diagnostics_rows
+from rbcsph.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICKSTART = str(ROOT / "cases" / "quickstart.toml")
+# Tiny cell; dt ~ 2.5e-4 s, so an output (and a checkpoint) every ~8 steps.
+TINY = ["--set", "resolution.particles_per_height=12", "--set", "initial.settle_time=0.5",
+        "--set", "output.interval=0.002", "--set", "output.diagnostics_every=5"]
+
+
+def assert_same_state(a: Path, b: Path):
+    arrays_a, meta_a = load_checkpoint(a / "checkpoint.npz")
+    arrays_b, meta_b = load_checkpoint(b / "checkpoint.npz")
+    assert sorted(arrays_a) == sorted(arrays_b)
+    different = [k for k in arrays_a if not np.array_equal(arrays_a[k], arrays_b[k])]
+    assert not different, f"arrays differ after resume: {different}"
+    for key in ("time", "step", "dt", "dt_constraint", "outputs"):
+        assert meta_a[key] == meta_b[key], key
+
+
+def interrupt_at(monkeypatch, step: int, number=signal.SIGINT):
+    """Make the next Simulation.run signal this process at the record of ``step``."""
+    original = Simulation.run
+
+    def run(self, progress=None, stop=None):
+        def hook(record):
+            progress(record)
+            if record["step"] == step:
+                os.kill(os.getpid(), number)
+
+        monkeypatch.setattr(Simulation, "run", original)  # once
+        return original(self, progress=hook, stop=stop)
+
+    monkeypatch.setattr(Simulation, "run", run)
+
+
+def test_resume_is_bitwise(tmp_path, capsys, monkeypatch):
+    a, b = tmp_path / "a", tmp_path / "b"
+    # A: uninterrupted, through the progress-bar path (it only reads the records).
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert main([QUICKSTART, "--out", str(a), "--max-steps", "40", *TINY]) == 0
+    monkeypatch.undo()
+    assert [int(r["step"]) for r in read_diagnostics_rows(a / "diagnostics.csv")] == list(range(0, 41, 5))
+
+    # B: 20 steps; resumed with --max-steps 40 (the total), interrupted at step 30; resumed again.
+    assert main([QUICKSTART, "--out", str(b), "--max-steps", "20", "--no-progress", *TINY]) == 0
+    handlers = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    interrupt_at(monkeypatch, 30)
+    capsys.readouterr()
+    assert main(["--resume", str(b), "--max-steps", "40", "--no-progress"]) == 130
+    out, err = capsys.readouterr()
+    assert "resuming" in out and "at step 20" in out
+    assert f"resume with: python -m rbcsph --resume {b}" in err
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers  # restored
+    summary = json.loads((b / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 30
+    assert main(["--resume", str(b), "--no-progress"]) == 0  # max_steps = 40 kept in case.resolved.toml
+
+    assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
+    assert_same_state(a, b)
+    assert json.loads((b / "summary.json").read_text())["status"] == "completed"
+
+
+def test_sigterm_then_resume(tmp_path, capsys):
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "rbcsph", QUICKSTART, "--out", str(out), "--no-progress", *TINY,
+               "--set", "run.t_end=60"]  # ~240 000 steps: still running when the signal comes
+    with open(tmp_path / "log", "w") as log:
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 120
+        csv = out / "diagnostics.csv"
+        while not (csv.exists() and len(csv.read_text().splitlines()) >= 4):
+            assert process.poll() is None, (tmp_path / "log").read_text()
+            assert time.monotonic() < deadline, "no diagnostics after 120 s"
+            time.sleep(0.05)
+        process.send_signal(signal.SIGTERM)
+        code = process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    log = (tmp_path / "log").read_text()
+    assert code == 143, log
+    assert "interrupted at t = " in log and "Traceback" not in log
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    arrays, metadata = load_checkpoint(out / "checkpoint.npz")
+    assert metadata["step"] == summary["steps"] >= 10 and arrays["position"].shape[0] == summary["particles"]
+
+    target = metadata["step"] + 10
+    capsys.readouterr()
+    assert main(["--resume", str(out), "--max-steps", str(target), "--no-progress"]) == 0
+    assert "completed: step" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == target
+    steps = [int(r["step"]) for r in read_diagnostics_rows(out / "diagnostics.csv")]
+    assert steps == sorted(set(steps)) and steps[-1] == target  # no row twice after the resume
