@@ -56,13 +56,9 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
+    if not text.isdigit() or int(text) < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer (got {text!r})")
-    return value
+    return int(text)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -150,11 +146,6 @@ def _duration(seconds: float) -> str:
     if seconds < 120:
         return f"{seconds:.3g} s"
     return f"{seconds / 60:.3g} min" if seconds < 7200 else f"{seconds / 3600:.3g} h"
-
-
-def _warn(info: dict) -> None:
-    for text in info["warnings"]:
-        print(f"warning: {text}", file=sys.stderr)
 
 
 class _Progress:
@@ -255,7 +246,8 @@ def _run(args, resume: bool) -> int:
         sim = Simulation(case, output=args.out)
     _attach_writers(sim)
     info = sim.info()
-    _warn(info)
+    for text in info["warnings"]:
+        print(f"warning: {text}", file=sys.stderr)
     print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
           f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
 
@@ -344,14 +336,13 @@ def _delegate(args, module: str, function: str, **kwargs) -> int:
     out_dir = Path(args.out_dir)
     if not out_dir.is_dir():
         raise UserError(f"{out_dir}: no such output folder")
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # stdout: the written paths only
     try:
         target = getattr(importlib.import_module(f"rbcsph.{module}"), function)
-    except ModuleNotFoundError as exc:
-        what = "is not available in this version" if exc.name == f"rbcsph.{module}" else f"needs {exc.name!r}"
+    except (ModuleNotFoundError, AttributeError) as exc:  # not written yet, or a dependency missing
+        ours = not isinstance(exc, ModuleNotFoundError) or exc.name == f"rbcsph.{module}"
+        what = "is not available yet" if ours else f"needs the {exc.name!r} package"
         print(f"rbcsph: error: '{args.command}' {what} (rbcsph.{module}.{function})", file=sys.stderr)
-        return 1
-    except AttributeError:
-        print(f"rbcsph: error: '{args.command}' is not available yet (no rbcsph.{module}.{function})", file=sys.stderr)
         return 1
     try:
         paths = target(out_dir, **kwargs)

@@ -185,10 +185,13 @@ def build_fluid(case) -> FluidModel:
     if n.background_pressure is not None:
         background = n.background_pressure
     else:
-        # P = p - p_ref + p_bg must stay positive up to the top plate, where the
-        # hydrostatic p is rho g L / 2 below p_ref (tensile instability otherwise).
-        factor = 0.05 if n.background_pressure_factor is None else n.background_pressure_factor
-        background = factor * density * sound_speed**2 + 0.5 * density * gravity * height
+        # The force sees P = p - p_hydrostatic(z) + p_bg (rbcsph.physics.Physics), so
+        # P ~ p_bg + dynamic pressure: p_bg must cover the dynamic pressure drop
+        # (~rho (0.3 U_ff)^2) against tensile instability, and stay small, since a
+        # particle lattice resists shear with a modulus ~ P.
+        factor = 0.25 if n.background_pressure_factor is None else n.background_pressure_factor
+        velocity_scale = free_fall if free_fall > 0 else sound_speed / 20.0
+        background = factor * density * velocity_scale**2
     return FluidModel(
         eos=eos,
         transport=ConstantTransport(viscosity, conductivity),

@@ -46,6 +46,10 @@ class PhysicsOptions:
     wall_min_distance : float
         Floor [m] of a fluid particle's distance to a wall surface in the wall
         image factor (see :meth:`Physics.wall_factor`); about a quarter spacing.
+    reference_pressure : tuple of float
+        Polynomial coefficients c_k [Pa/m^k] of a height-dependent reference
+        pressure p_ref(z) = sum_k c_k z^k (z the last axis); empty: the EOS's
+        constant reference pressure. See :class:`Physics`.
     """
 
     gravity: tuple = (0.0, 0.0)
@@ -54,6 +58,7 @@ class PhysicsOptions:
     viscosity: bool = True
     pressure_force: bool = True
     wall_min_distance: float = 0.0
+    reference_pressure: tuple = ()
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
@@ -62,7 +67,19 @@ class PhysicsOptions:
 
 @ti.data_oriented
 class Physics:
-    """Density summation, EOS update and rates for a :class:`ParticleSet`."""
+    """Density summation, EOS update and rates for a :class:`ParticleSet`.
+
+    The pressure force uses P = p - p_ref(z) + p_background with a reference
+    pressure that may follow the hydrostatic profile, together with the body
+    force -p_ref'(z)/rho_a along z. This is exact in the continuum and keeps the
+    Hamiltonian structure: H = sum_a m_a [e(rho_a, s_a) + (p_ref(z_a) - p_bg)/rho_a]
+    + potential energy gives exactly these forces. It matters for the discrete
+    fluid: a particle lattice under a pressure P resists shear like a solid
+    with a modulus ~ P (measured with a shear wave), and in a convection cell
+    the hydrostatic pressure rho g L is ~1/(alpha dT) times the buoyancy stress
+    rho U_ff^2, enough to hold a hot blob in place. Subtracting p_ref(z) leaves
+    only p_background plus the dynamic pressure.
+    """
 
     def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions):
         if len(options.gravity) != particles.dim:
@@ -75,9 +92,31 @@ class Physics:
         self.options = options
         self.dim = particles.dim
         self.gravity = tuple(float(g) for g in options.gravity)
-        # Constant shift of the pressure fed to the force (physics.md §2).
-        self.pressure_shift = options.background_pressure - eos.reference_pressure
+        # Shift of the pressure fed to the force (physics.md §2): constant, or the
+        # hydrostatic polynomial p_ref(z).
+        self.background_pressure = float(options.background_pressure)
+        self.reference_polynomial = tuple(float(c) for c in options.reference_pressure) or (
+            float(eos.reference_pressure),
+        )
         self.viscous_factor = float(self.dim + 2)
+
+    @ti.func
+    def pressure_shift(self, x):
+        """p_background - p_ref(z) at position x."""
+        z = x[self.dim - 1]
+        reference = 0.0
+        for k in ti.static(range(len(self.reference_polynomial) - 1, -1, -1)):
+            reference = reference * z + self.reference_polynomial[k]
+        return self.background_pressure - reference
+
+    @ti.func
+    def reference_gradient(self, x):
+        """dp_ref/dz at position x."""
+        z = x[self.dim - 1]
+        gradient = 0.0
+        for k in ti.static(range(len(self.reference_polynomial) - 1, 0, -1)):
+            gradient = gradient * z + k * self.reference_polynomial[k]
+        return gradient
 
     # -- density (1.21) and equation of state ------------------------------------------
     @ti.func
@@ -106,7 +145,7 @@ class Physics:
             # Per-particle factors of the pair terms, so that the pair loop divides less.
             rho_i = p.density[i]
             p.volume[i] = p.mass[i] / rho_i
-            p.pressure_term[i] = (p.pressure[i] + self.pressure_shift) / (rho_i * rho_i)
+            p.pressure_term[i] = (p.pressure[i] + self.pressure_shift(p.position[i])) / (rho_i * rho_i)
 
     # -- two-step conduction, first step: q_a = -lambda grad T (1.36) -----------------------
     @ti.func
@@ -234,6 +273,8 @@ class Physics:
             if p.kind[i] == FLUID:
                 for d in ti.static(range(self.dim)):
                     acceleration[d] = acc[d] + self.gravity[d]
+                if ti.static(len(self.reference_polynomial) > 1):
+                    acceleration[self.dim - 1] -= self.reference_gradient(p.position[i]) / p.density[i]
             p.acceleration[i] = acceleration
             p.entropy_rate[i] = acc[self.dim] / p.temperature[i]
 
@@ -249,7 +290,7 @@ class Physics:
     def wall_potential_pair(self, i, j, r_ij, r2, acc: ti.template()):
         p = self.particles
         if p.kind[j] != FLUID:
-            pressure_j = p.pressure[j] + self.pressure_shift
+            pressure_j = p.pressure[j] + self.pressure_shift(p.position[j])
             rho_j = p.density[j]
             acc[0] += p.mass[j] * pressure_j / (rho_j * rho_j) * self.kernel.value(ti.sqrt(r2))
 
@@ -266,7 +307,7 @@ class Physics:
                 self.cells.for_each_neighbour(i, p.position, self.wall_potential_pair, acc)
                 out[i, 0] = 0.5 * m * p.velocity[i].norm_sqr()
                 # e - (p_bg - p_ref)/rho: the energy whose rho-derivative is P/rho^2.
-                out[i, 1] = m * (self.eos.energy(rho, p.entropy[i] / m) - self.pressure_shift / rho)
+                out[i, 1] = m * (self.eos.energy(rho, p.entropy[i] / m) - self.pressure_shift(p.position[i]) / rho)
                 height_energy = 0.0
                 for d in ti.static(range(self.dim)):
                     height_energy -= self.gravity[d] * p.position[i][d]

@@ -22,9 +22,13 @@ Whether off-screen rendering works is probed once per process in a subprocess
 
 from __future__ import annotations
 
+import errno
+import json
 import math
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -71,9 +75,16 @@ def _colour(cmap: str, value: float) -> tuple:
 
 
 def _format_rayleigh(rayleigh) -> str:
+    """"Ra = 2.5 × 10⁵" (plain below 10^4)."""
     if rayleigh is None or not math.isfinite(rayleigh) or rayleigh <= 0:
         return "Ra = n/a"
-    return "Ra = " + f"{rayleigh:.3g}".replace("e+0", "e").replace("e+", "e")
+    rounded = float(f"{rayleigh:.3g}")  # 9.9999e4 -> 1e5, not "10 x 10^4"
+    if rounded < 1e4:
+        return f"Ra = {rayleigh:.0f}" if rayleigh >= 100 else f"Ra = {rayleigh:.3g}"
+    exponent = math.floor(math.log10(rounded) + 1e-12)
+    mantissa = f"{rounded / 10**exponent:.3g}"
+    power = "10" + str(exponent).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+    return f"Ra = {power}" if mantissa == "1" else f"Ra = {mantissa} × {power}"
 
 
 def _tick_format(low: float, high: float) -> str:
@@ -142,7 +153,10 @@ def _add_plane(plotter, uv, values, axes, level, cmap, clim, spacing, style, bar
     else:
         _splats(plotter, _embed(uv, axes, level), values, SPLAT * spacing, common)
     if bar is not None:  # tick labels below the bar, the title above it
-        plotter.scalar_bars[bar["title"]].SetTextPositionToSucceedScalarBar()
+        actor = plotter.scalar_bars[bar["title"]]
+        actor.SetTextPositionToPrecedeScalarBar()
+        for prop in (actor.GetTitleTextProperty(), actor.GetLabelTextProperty()):
+            _use_font(prop)
 
 
 def _splats(plotter, points, values, radius, options, shaded=False):
@@ -160,8 +174,12 @@ def _splats(plotter, points, values, radius, options, shaded=False):
     actor.mapper.scale_factor = radius
 
 
-def _arrows(plotter, uv, velocity, axes, level, width, height, vmax, count=24):
-    """Bin-averaged in-plane velocity on a grid of ``count`` bins across the width, length ~ speed."""
+def _arrows(plotter, uv, velocity, axes, level, width, height, count=24):
+    """Bin-averaged in-plane velocity on a grid of ``count`` bins across the width.
+
+    The longest arrow fills its bin in every frame: the arrows show the flow's
+    direction and relative strength; the colours give the speed.
+    """
     import pyvista as pv
 
     nx, nz = count, max(2, round(count * height / width))
@@ -169,9 +187,10 @@ def _arrows(plotter, uv, velocity, axes, level, width, height, vmax, count=24):
     bins += np.clip((uv[:, 1] / height * nz).astype(int), 0, nz - 1)
     counts = np.bincount(bins, minlength=nx * nz)
     used = np.flatnonzero(counts)
-    if used.size == 0 or not vmax > 0:
-        return
     mean = [np.bincount(bins, velocity[:, axis], nx * nz)[used] / counts[used] for axis in axes]
+    vmax = float(np.max(np.hypot(*mean), initial=0.0))
+    if not vmax > 0:
+        return
     centres = np.column_stack([(used // nz + 0.5) * width / nx, (used % nz + 0.5) * height / nz])
     glyphs = pv.PolyData(_embed(centres, axes, level))
     glyphs["vectors"] = _embed(np.column_stack(mean), axes, 0.0)
@@ -204,7 +223,15 @@ def _cell_frame(plotter, axes, width, height, thickness, periodic, plates, level
         _box(plotter, axes, (0.0, height), (width, height + thickness), level, _colour("coolwarm", 0.0))
         if not periodic:
             for x in (-0.5 * thickness, width):
-                _box(plotter, axes, (x, -thickness), (x + 0.5 * thickness, height + thickness), level, "0.45")
+                _box(plotter, axes, (x, -thickness), (x + 0.5 * thickness, height + thickness), level, (0.45, 0.45, 0.45))
+        import pyvista as pv
+
+        level += toward * 0.5 * thickness
+        edges = [((0.0, z), (width, z)) for z in (-thickness, 0.0, height, height + thickness)]
+        edges += [((x, z), (x, z + thickness)) for x in (0.0, width) for z in (-thickness, height)]
+        for ends in edges:  # crisp plate outlines
+            line = pv.Line(*_embed(np.array(ends, dtype=float), axes, level))
+            plotter.add_mesh(line, color="black", line_width=1.5, lighting=False)
 
 
 def _view_plane(plotter, axes, toward, bounds, size, fill=(0.9, 0.62), centre=0.54):
@@ -229,8 +256,9 @@ def _perspective(plotter, points, values, options, spacing, width, depth, height
         plotter.add_mesh(pv.Box((0.0, width, 0.0, depth, lo, hi)), color=_colour("coolwarm", end))
     plotter.add_mesh(pv.Box((0.0, width, 0.0, depth, -thickness, height + thickness)).outline(), color="black")
     centre = np.array([0.5 * width, 0.5 * depth, 0.5 * height])
-    reach = 2.2 * max(width, depth, height)
-    plotter.camera_position = [tuple(centre + reach * np.array([0.55, -1.0, 0.55])), tuple(centre), (0, 0, 1)]
+    plotter.camera_position = [tuple(centre + np.array([0.55, -1.0, 0.5])), tuple(centre), (0, 0, 1)]
+    plotter.reset_camera()  # fit the whole cell in the panel, then fill it
+    plotter.camera.zoom(1.1)
 
 
 def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, widths, speed_range=None,
@@ -283,21 +311,24 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
         clim = (0.0, top if top > 0 else 1e-12)
     else:
         clim = (float(speed_range[0]), float(speed_range[1]))
+    if field == "velocity":  # readable ticks: 0.0 - 4.4 mm/s rather than 0.000000 - 0.004400 m/s
+        unit, scale = ("m/s", 1.0) if clim[1] >= 0.1 else ("mm/s", 1e3) if clim[1] >= 1e-4 else ("µm/s", 1e6)
+        values, clim, label = values * scale, (clim[0] * scale, clim[1] * scale), f"speed [{unit}]"
     font, thickness = max(8, round(20 * size[1] / 720)), 0.03 * height
     bar = None
     if annotate:
         bar = dict(title=label, vertical=False, position_x=0.3 if dim == 2 else 0.15, position_y=0.02,
                    width=0.4 if dim == 2 else 0.7, height=0.13, n_labels=5, fmt=_tick_format(*clim), color="black",
-                   title_font_size=font, label_font_size=round(0.85 * font), unconstrained_font_size=True)  # fmt: skip
+                   title_font_size=font, label_font_size=round(0.9 * font), unconstrained_font_size=True)  # fmt: skip
     axes, level = ((0, 1), 0.0) if dim == 2 else ((0, 2), 0.5 * depth)
     toward = 1.0 if dim == 2 else -1.0  # the camera side of the plane, so that x runs to the right
     plane = slice(None) if dim == 2 else np.abs(points[:, 1] - level) < spacing  # the mid-plane slab
     uv, plane_values, plane_velocity = points[plane][:, axes], values[plane], velocity[plane]
+    arrow_uv = uv
     if periodic:  # images of the particles near the sides fill the cell to its edges
         left, right = np.flatnonzero(uv[:, 0] < 2 * spacing), np.flatnonzero(uv[:, 0] > width - 2 * spacing)
-        pick = np.concatenate([np.arange(len(uv)), left, right])
         uv = np.concatenate([uv, uv[left] + [width, 0.0], uv[right] - [width, 0.0]])
-        plane_values, plane_velocity = plane_values[pick], plane_velocity[pick]
+        plane_values = np.concatenate([plane_values, plane_values[left], plane_values[right]])
     if style == "field":
         extra_uv, extra_values = _walls(uv, plane_values, field, width, height, spacing, periodic, t_hot, t_cold)
         uv, plane_values = np.concatenate([uv, extra_uv]), np.concatenate([plane_values, extra_values])
@@ -307,8 +338,7 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     try:
         _add_plane(plotter, uv, plane_values, axes, level, cmap, clim, spacing, style, bar)
         if field == "velocity" and arrows:
-            n = len(plane_velocity)  # the particles, not the wall points
-            _arrows(plotter, uv[:n], plane_velocity, axes, level + toward * spacing, width, height, clim[1])
+            _arrows(plotter, arrow_uv, plane_velocity, axes, level + toward * spacing, width, height)
         _cell_frame(plotter, axes, width, height, thickness, periodic, annotate, level + toward * 2 * spacing, toward)
         _view_plane(plotter, axes, toward, ((0.0, width), (-thickness, height + thickness)),
                     (size[0] / shape[1], size[1]))  # fmt: skip
@@ -334,5 +364,117 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
 
 def _text(plotter, text, position, font, right=False):
     actor = plotter.add_text(text, position=position, viewport=True, font_size=font, color="black")
+    _use_font(actor.GetTextProperty())
     if right:
         actor.GetTextProperty().SetJustificationToRight()
+
+
+def _use_font(prop) -> None:
+    """Matplotlib's DejaVu Sans: VTK's built-in "Arial" here draws brackets as parentheses."""
+    from matplotlib import font_manager
+
+    prop.SetFontFamily(4)  # VTK_FONT_FILE
+    prop.SetFontFile(font_manager.findfont("DejaVu Sans"))
+
+
+def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280, 720), movie=None, fps=10,
+               **options) -> list[Path]:  # fmt: skip
+    """Render every ``every``-th particle frame of a run into ``out_dir/frames``.
+
+    Writes ``frames/{field}_{k:05d}.png`` (k: the particle frame number). The
+    temperature range is the case's plates, Ra comes from ``summary.json``
+    (else the case), the speed range is the maximum speed over all frames.
+    ``movie`` (".gif", ".mp4" or a file name with one of these suffixes; one
+    movie per field, named ``{field}.gif`` or ``{stem}_{field}{suffix}``)
+    also assembles the PNGs into an animation at ``fps`` frames per second;
+    mp4 needs imageio-ffmpeg. ``options`` go to :func:`render_frame`. Returns
+    the PNG paths, then the movie paths.
+    """
+    from .case import load_case
+    from .output import read_frames
+
+    out_dir = Path(out_dir)
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    unknown = set(fields) - set(FIELDS)
+    if unknown:
+        raise ValueError(f"unknown fields {sorted(unknown)}: choose from {tuple(FIELDS)}")
+    frames = read_frames(out_dir)
+    if not frames:
+        raise FileNotFoundError(errno.ENOENT, "no particle frames", str(out_dir / "particles.pvd"))
+    movies = _movie_paths(out_dir, movie, fields) if movie else {}
+    check_rendering()
+    case = load_case(out_dir / "case.resolved.toml")
+    c = case.cell
+    widths = (c.aspect_ratio * c.height,) + ((c.depth_ratio * c.height,) if case.dim == 3 else ())
+    speed = max(float(np.max(f.load()["speed"], initial=0.0)) for f in frames) if "velocity" in fields else None
+    rayleigh = _rayleigh(out_dir, case)
+    written = {field: [] for field in fields}
+    for frame in frames[::every]:
+        data = frame.load()
+        for field in fields:
+            path = out_dir / "frames" / f"{field}_{frame.index:05d}.png"
+            render_frame(data, field, case.plates.t_cold, case.plates.t_hot, frame.time, rayleigh, case.dim, c.height,
+                         widths, speed, size, path, periodic=c.sides == "periodic", **options)  # fmt: skip
+            written[field].append(path)
+    for field, path in movies.items():
+        write_movie(written[field], path, fps)
+    return [p for field in fields for p in written[field]] + list(movies.values())
+
+
+def _rayleigh(out_dir: Path, case) -> float:
+    """Ra of the run: summary.json, else the case's input, else the fluid model (needs Taichi)."""
+    try:
+        value = json.loads((out_dir / "summary.json").read_text())["rayleigh"]
+        if value is not None and math.isfinite(value):
+            return float(value)
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    if case.fluid.rayleigh is not None:
+        return float(case.fluid.rayleigh)
+    from .fluids import build_fluid
+    from .runtime import current_settings, init_taichi
+
+    if current_settings() is None:  # never re-initialise a live runtime
+        init_taichi()
+    return build_fluid(case).rayleigh
+
+
+def _movie_paths(out_dir: Path, movie, fields) -> dict[str, Path]:
+    text = str(movie)
+    if text.lstrip(".").lower() in ("gif", "mp4"):
+        return {field: out_dir / f"{field}.{text.lstrip('.').lower()}" for field in fields}
+    path = Path(movie)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise ValueError(f"movie must end in .gif or .mp4, got {movie!r}")
+    if len(fields) == 1:
+        return {fields[0]: path}
+    return {field: path.with_name(f"{path.stem}_{field}{path.suffix}") for field in fields}
+
+
+def write_movie(images, path, fps=10) -> Path:
+    """Assemble PNG files into a GIF (Pillow) or MP4 (imageio-ffmpeg), written atomically."""
+    import imageio.v2 as imageio
+    import imageio.v3 as iio
+
+    path = Path(path)
+    if not images:
+        raise ValueError("no images for the movie")
+    if path.suffix.lower() == ".gif":
+        frames = [iio.imread(p)[..., :3] for p in images]
+        atomic_write_bytes(path, iio.imwrite("<bytes>", frames, extension=".gif", duration=1000.0 / fps, loop=0))
+        return path
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise RenderError("mp4 movies need imageio-ffmpeg (pip install imageio-ffmpeg); or use .gif") from None
+    temporary = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
+    try:
+        with imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264", quality=8,
+                                pixelformat="yuv420p", macro_block_size=16) as writer:  # fmt: skip
+            for p in images:
+                writer.append_data(iio.imread(p)[..., :3])
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+    return path

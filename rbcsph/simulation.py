@@ -83,10 +83,19 @@ class Simulation:
         gravity = (0.0,) * (c.dim - 1) + (-self.fluid.gravity,)
         physics = PhysicsOptions(gravity=gravity, background_pressure=self.fluid.background_pressure,
                                  conduction=n.conduction, viscosity=n.viscosity,
-                                 wall_min_distance=0.25 * min(g.spacings))  # fmt: skip
+                                 wall_min_distance=0.25 * min(g.spacings),
+                                 reference_pressure=self._reference_polynomial())  # fmt: skip
         limits = TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number,
                                 fixed_dt=n.dt)  # fmt: skip
         return SolverSettings(c.dim, self.smoothing_length, g.lower, g.upper, periodic, physics, limits)
+
+    def _reference_polynomial(self) -> tuple:
+        """Cubic fit of the hydrostatic conduction-state pressure p(z) over the
+        cell and its walls: the reference pressure of the force (see Physics)."""
+        g = self.geometry
+        z = np.linspace(g.lower[-1], g.upper[-1], 401)
+        grid, pressure, _ = self.hydrostatic_profile(z)
+        return tuple(np.polynomial.polynomial.polyfit(grid, pressure, 3))
 
     def conduction_temperature(self, z: np.ndarray) -> np.ndarray:
         """The conductive profile T_hot - dT z / L, held at the plate values beyond them."""
@@ -98,9 +107,10 @@ class Simulation:
 
         dp/dz = -rho(p, s(z)) g with p = p_ref at mid-height, solved by fixed-point
         iteration on a fine grid (the contraction factor is g L / c^2 << 1).
+        Returns (grid, pressure, density) on a grid spanning ``z``.
         """
         eos, fluid = self.fluid.eos, self.fluid
-        grid = np.linspace(z.min(), z.max(), 4001)
+        grid = np.linspace(min(z.min(), 0.0), max(z.max(), self.geometry.height), 4001)
         temperature = self.conduction_temperature(grid)
         density = np.full_like(grid, fluid.density)
         for _ in range(iterations):
@@ -113,31 +123,47 @@ class Simulation:
             density = new_density
             if change < 1e-14:
                 break
-        return np.interp(z, grid, pressure), np.interp(z, grid, density)
+        return grid, pressure, density
 
     def _build_solver(self):
+        """Particles of equal mass, packed so that the summed density follows the
+        hydrostatic profile.
+
+        Equal masses matter: with masses proportional to the local density, a
+        particle displaced upwards carries a mass excess that SPH smooths out of
+        its density but not out of its weight, a spurious stable stratification
+        of order (g L / c^2) g / L that (measured) suppresses convection at
+        Ra = 1e4 when g L / c^2 ~ alpha dT. So the lattice is stretched along z
+        instead: plane zeta of the uniform lattice goes to the height whose mass
+        coordinate int_0^z rho dz' / rho_mean equals zeta.
+        """
         position, kind, plate, wall_normals = lattice_points(self.geometry)
+        grid, pressure_grid, density_grid = self.hydrostatic_profile(position[:, -1])
+        column = np.concatenate([[0.0], np.cumsum(0.5 * (density_grid[1:] + density_grid[:-1]) * np.diff(grid))])
+        column -= np.interp(0.0, grid, column)
+        mean_density = np.interp(self.geometry.height, grid, column) / self.geometry.height
+        position[:, -1] = np.interp(position[:, -1], column / mean_density, grid)  # zeta -> z
         z = position[:, -1]
         temperature = self.conduction_temperature(z)
         temperature[plate < 0] = self.case.plates.t_hot
         temperature[plate > 0] = self.case.plates.t_cold
-        pressure, density = self.hydrostatic_profile(z)
+        pressure = np.interp(z, grid, pressure_grid)
+        density = np.interp(z, grid, density_grid)
         walls = kind != FLUID
         # Walls: density of their own (fixed) temperature at the hydrostatic pressure.
         entropy_walls = self.fluid.eos.entropy(density[walls], temperature[walls])
         density[walls] = self.fluid.eos.density(pressure[walls], entropy_walls)
-        volume = self.geometry.particle_volume
         particles = {
             "position": position,
             "kind": kind,
-            "mass": density * volume,
+            "mass": mean_density * self.geometry.particle_volume,
             "temperature": temperature,
             "density": density,
             "pressure": pressure,
             **wall_normals,
         }
         solver = Solver(self._settings(), self.fluid.eos, self.fluid.transport, particles)
-        solver.adjust_masses(lambda x: self.hydrostatic_profile(x[:, -1])[1])
+        solver.adjust_masses(lambda x: np.interp(x[:, -1], grid, density_grid), uniform=True)
         return solver, plate
 
     def _settle(self) -> None:

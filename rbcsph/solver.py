@@ -147,7 +147,7 @@ class Solver:
         self.physics.compute()
         self.dt, self.dt_constraint = self.integrator.time_step()
 
-    def adjust_masses(self, density, iterations: int = 4) -> np.ndarray:
+    def adjust_masses(self, density, iterations: int = 4, uniform: bool = False) -> float:
         """Scale fluid masses so that the summed density matches ``density``.
 
         ``density`` is a value or a function of the (N, d) positions (creation
@@ -155,8 +155,10 @@ class Solver:
         entropy is rescaled with the mass so that s = S/m is unchanged. On a lattice
         the kernel sum exceeds 1/dr^d by ~0.5 %, and matching the density removes
         the pressure offset P that would give the lattice a spurious shear
-        stiffness (SPH particles resist shearing with a modulus ~ P). Returns the
-        final relative density error (max over fluid).
+        stiffness (SPH particles resist shearing with a modulus ~ P). With
+        ``uniform`` every mass (walls included) is scaled by the same mean factor,
+        which keeps equal masses equal. Returns the final relative density error
+        (max over fluid).
         """
         p = self.particles
         error = np.inf
@@ -168,6 +170,8 @@ class Solver:
                 target = np.broadcast_to(np.asarray(density, dtype=np.float64), (p.count,))
             rho = p.get("density")
             factor = np.where(fluid, target / np.where(fluid, rho, 1.0), 1.0)
+            if uniform:
+                factor = np.full(p.count, np.mean(factor[fluid]))
             p.set("mass", p.get("mass") * factor)
             p.set("entropy", p.get("entropy") * factor)
             self.integrator.synchronise_predictions()

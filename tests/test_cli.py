@@ -136,3 +136,41 @@ def test_render_and_plot_delegate(tmp_path, capsys, monkeypatch):
     assert err.startswith("rbcsph: error: 'plot' is not available") and len(err.splitlines()) == 1
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     assert "no such output folder" in capsys.readouterr().err
+
+
+def test_setup_failure_exits_1(tmp_path, capsys):
+    # Too narrow for a periodic cell list: fails in the set-up, before any kernel compiles.
+    code = main([str(QUICKSTART), "--out", str(tmp_path), "--set", "cell.aspect_ratio=0.1", *TINY])
+    err = capsys.readouterr().err
+    assert code == 1 and "rbcsph: run failed during set-up: ValueError: periodic axis" in err
+    assert "Traceback" not in err
+
+
+def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
+    class Failing:
+        """A Simulation whose time loop blows up (no Taichi involved)."""
+
+        def __init__(self, case, output=None):
+            self.case, self.output, self.write, self.writers = case, Path(output), True, []
+            self.solver = types.SimpleNamespace(time=0.0, step_count=0)
+            self.status = "created"
+
+        def info(self):
+            return {"case": "x", "particles": 1, "rayleigh": 1.0, "prandtl": 1.0, "dt": 1.0, "dt_constraint": "fixed",
+                    "steps": 1, "warnings": ["coarse"]}
+
+        def run(self, progress=None, stop=None):
+            self.output.mkdir()
+            raise FloatingPointError("time step is nan")
+
+        def summary(self):
+            return {"status": self.status}
+
+    monkeypatch.setattr("rbcsph.simulation.Simulation", Failing)
+    assert main([str(QUICKSTART), "--out", str(tmp_path / "run"), "--no-progress"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "warning: coarse"
+    assert err[1] == "rbcsph: run failed: FloatingPointError: time step is nan"
+    assert str(tmp_path / "run") in err[2]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary == {"status": "failed", "error": "FloatingPointError: time step is nan"}

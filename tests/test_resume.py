@@ -108,7 +108,7 @@ def test_sigterm_then_resume(tmp_path, capsys):
     arrays, metadata = load_checkpoint(out / "checkpoint.npz")
     assert metadata["step"] == summary["steps"] >= 10 and arrays["position"].shape[0] == summary["particles"]
 
-    target = metadata["step"] + 10
+    target = (metadata["step"] // 5 + 2) * 5  # a record step (diagnostics_every = 5)
     capsys.readouterr()
     assert main(["--resume", str(out), "--max-steps", str(target), "--no-progress"]) == 0
     assert "completed: step" in capsys.readouterr().out

@@ -1,0 +1,155 @@
+"""Particle frames: VTU round trip, PVD collections, resume, atomic writes."""
+
+import tomllib
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from rbcsph.case import case_from_dict
+from rbcsph.output import ParticleWriter, read_frames, read_pvd
+from rbcsph.particles import FLUID
+from rbcsph.simulation import Simulation
+
+QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
+
+
+def small_case(**sections):
+    data = tomllib.loads(QUICKSTART.read_text())
+    data["resolution"]["particles_per_height"] = 12
+    data.setdefault("initial", {})["settle_time"] = 0.5
+    for section, values in sections.items():
+        data.setdefault(section, {}).update(values)
+    return case_from_dict(data, source=str(QUICKSTART))
+
+
+@pytest.fixture(scope="module")
+def sim(tmp_path_factory):
+    return Simulation(small_case(), output=tmp_path_factory.mktemp("run"), write=True)
+
+
+def no_temporaries(folder: Path) -> bool:
+    return not [p for p in folder.iterdir() if p.name.startswith(".") or p.suffix == ".tmp"]
+
+
+def expected(sim, select):
+    s = sim.solver
+    position = s.get("position")[select]
+    points = np.zeros((len(position), 3))
+    points[:, :2] = position  # 2-D (x, z) -> VTK (x, y, 0)
+    velocity = np.zeros_like(points)
+    velocity[:, :2] = s.get("velocity")[select]
+    return {
+        "points": points,
+        "velocity": velocity,
+        "speed": np.linalg.norm(velocity, axis=1),
+        "temperature": s.get("temperature")[select],
+        "density": s.get("density")[select],
+        "pressure": s.get("pressure")[select],
+        "specific_entropy": s.get("entropy")[select] / s.get("mass")[select],
+        "kind": s.get("kind")[select],
+        "identity": s.get("identity")[select],
+    }
+
+
+def test_round_trip_fluid_and_walls(sim, tmp_path):
+    sim.solver.run(steps=3)  # moving particles, a non-zero velocity field
+    writer = ParticleWriter(tmp_path)
+    path = writer(sim)
+    assert path == tmp_path / "particles_00000.vtu"
+    kind = sim.solver.get("kind")
+    for name, select in (("particles", kind == FLUID), ("walls", kind != FLUID)):
+        [frame] = read_frames(tmp_path, name)
+        assert frame.time == sim.solver.time and frame.index == 0
+        data = frame.load()
+        for key, value in expected(sim, select).items():
+            np.testing.assert_array_equal(data[key], value, err_msg=f"{name}: {key}")
+    assert np.any(read_frames(tmp_path)[0].load()["speed"] > 0)
+    walls = read_frames(tmp_path, "walls")[0].load()
+    assert set(np.unique(walls["plate"])) == {-1, 1}  # periodic: plates only
+    mesh = meshio.read(tmp_path / "particles_00000.vtu")
+    assert mesh.cells[0].type == "vertex" and len(mesh.cells[0].data) == np.count_nonzero(kind == FLUID)
+    assert no_temporaries(tmp_path)
+
+
+def test_collection_lists_every_frame(sim, tmp_path):
+    writer = ParticleWriter(tmp_path, write_walls=False)
+    times = []
+    for _ in range(3):
+        writer(sim)
+        times.append(sim.solver.time)
+        sim.solver.run(steps=2)
+    entries = read_pvd(tmp_path / "particles.pvd")
+    assert [t for t, _ in entries] == times and np.all(np.diff(times) > 0)
+    assert [f.name for _, f in entries] == [f"particles_{k:05d}.vtu" for k in range(3)]
+    assert all(f.exists() for _, f in entries)
+    assert not (tmp_path / "walls.pvd").exists() and not list(tmp_path.glob("walls_*"))
+    assert no_temporaries(tmp_path)
+
+
+def test_resume_appends_and_drops_later_frames(sim, tmp_path):
+    checkpoint = tmp_path / "checkpoint.npz"
+    first = ParticleWriter(tmp_path)
+    first(sim)
+    sim.solver.run(steps=2)
+    first(sim)
+    sim.save_checkpoint(checkpoint)
+    t_checkpoint = sim.solver.time
+    sim.solver.run(steps=4)
+    first(sim)  # frame 2, later lost: the run is "killed" before its next checkpoint
+    t_lost = sim.solver.time
+    # A new writer on a resumed run: the first frame it writes lies before the lost one.
+    sim.load_checkpoint(checkpoint)
+    sim.solver.run(steps=2)
+    resumed = ParticleWriter(tmp_path)
+    resumed(sim)
+    assert t_checkpoint < sim.solver.time < t_lost
+    for kind in ("particles", "walls"):
+        frames = read_frames(tmp_path, kind)
+        assert [f.index for f in frames] == [0, 1, 2]
+        assert frames[-1].time == sim.solver.time
+        assert sorted(p.name for p in tmp_path.glob(f"{kind}_*.vtu")) == [f.path.name for f in frames]
+    # Continuing in the same folder appends after the last frame.
+    sim.solver.run(steps=2)
+    ParticleWriter(tmp_path)(sim)
+    frames = read_frames(tmp_path)
+    assert [f.index for f in frames] == [0, 1, 2, 3] and np.all(np.diff([f.time for f in frames]) > 0)
+    np.testing.assert_array_equal(frames[-1].load()["temperature"], expected(sim, sim.solver.get("kind") == FLUID)[
+        "temperature"])
+    # A frame at the current time is rewritten, not duplicated.
+    ParticleWriter(tmp_path)(sim)
+    assert [f.index for f in read_frames(tmp_path)] == [0, 1, 2, 3]
+    assert no_temporaries(tmp_path)
+
+
+def test_killed_write_leaves_valid_collection(sim, tmp_path, monkeypatch):
+    writer = ParticleWriter(tmp_path)
+    writer(sim)
+    before = (tmp_path / "particles.pvd").read_bytes()
+
+    def killed(path, mesh, **kwargs):
+        Path(path).write_bytes(b"<?xml half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(meshio, "write", killed)
+    sim.solver.run(steps=1)
+    with pytest.raises(KeyboardInterrupt):
+        writer(sim)
+    monkeypatch.undo()
+    assert (tmp_path / "particles.pvd").read_bytes() == before
+    assert [f.index for f in read_frames(tmp_path)] == [0] and not (tmp_path / "particles_00001.vtu").exists()
+    read_frames(tmp_path)[0].load()
+    assert no_temporaries(tmp_path)
+
+
+def test_simulation_calls_writers(tmp_path_factory):
+    """The writer as a Simulation.writers hook: a frame at t = 0 and one per output interval."""
+    case = small_case(run={"max_steps": 12}, output={"interval": 1e-3, "diagnostics_every": 4})
+    out = tmp_path_factory.mktemp("hooked")
+    simulation = Simulation(case, output=out, write=True)
+    simulation.writers.append(ParticleWriter(out, case.output.write_walls))
+    simulation.run()
+    times = [f.time for f in read_frames(out)]
+    assert times[0] == 0.0 and len(times) == 1 + int(simulation.solver.time / 1e-3 + 1e-9)
+    assert len(read_frames(out, "walls")) == len(times)
