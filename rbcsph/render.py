@@ -288,7 +288,7 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     spacing : float, optional
         Particle spacing [m]; default (fluid volume / particle count)^(1/dim).
     arrows : bool
-        Velocity arrows on speed frames (bin averages, 24 across the width).
+        Velocity arrows on speed frames (bin averages ~50 pixels apart, scaled to the frame's fastest).
     annotate : bool
         Plates, colour bar and text; False renders the bare field.
     style : {"field", "particles"}
@@ -338,7 +338,8 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     try:
         _add_plane(plotter, uv, plane_values, axes, level, cmap, clim, spacing, style, bar)
         if field == "velocity" and arrows:
-            _arrows(plotter, arrow_uv, plane_velocity, axes, level + toward * spacing, width, height)
+            count = max(8, min(40, round(size[0] / shape[1] / 50)))  # arrows ~50 pixels apart
+            _arrows(plotter, arrow_uv, plane_velocity, axes, level + toward * spacing, width, height, count)
         _cell_frame(plotter, axes, width, height, thickness, periodic, annotate, level + toward * 2 * spacing, toward)
         _view_plane(plotter, axes, toward, ((0.0, width), (-thickness, height + thickness)),
                     (size[0] / shape[1], size[1]))  # fmt: skip

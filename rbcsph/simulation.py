@@ -61,6 +61,7 @@ class Simulation:
         nominal_h = res.smoothing_ratio * case.cell.height / res.particles_per_height
         self.geometry = make_geometry(case.dim, case.cell.height, ratios, case.cell.sides == "periodic",
                                       res.particles_per_height, lattice, 2.0 * nominal_h, res.wall_layers)  # fmt: skip
+        self._check_resolution(2.0 * res.smoothing_ratio * self.geometry.spacing)
         self.smoothing_length = res.smoothing_ratio * self.geometry.spacing
         self.solver, self.plate = self._build_solver()
         self.diagnostics = CellDiagnostics(self.solver, self.fluid, self.geometry, self.plate)
@@ -77,6 +78,17 @@ class Simulation:
         return f"Simulation({self.case.name!r}, {self.solver!r})"
 
     # -- set-up -----------------------------------------------------------------------------
+    def _check_resolution(self, support: float) -> None:
+        """A periodic cell must span three kernel supports (the cell list needs it)."""
+        from .fluids import FluidError
+
+        g = self.geometry
+        if g.periodic:
+            for width, key in zip(g.widths, ("cell.aspect_ratio", "cell.depth_ratio")):
+                if width < 3.0 * support:
+                    raise FluidError(key, f"the periodic width {width:.4g} m is less than three kernel supports "
+                                     f"({3 * support:.4g} m): widen the cell or raise resolution.particles_per_height")  # fmt: skip
+
     def _settings(self) -> SolverSettings:
         c, n, g = self.case, self.case.numerics, self.geometry
         periodic = (g.periodic,) * (c.dim - 1) + (False,)
@@ -323,17 +335,29 @@ class Simulation:
                 self.status = "completed"
             if self.status == "running":
                 self.status = "completed"  # max_steps reached
-        finally:
-            self.wall_seconds += time.perf_counter() - started
-            self._steps_this_run = s.step_count - steps_at_start
-            if log_file is not None:
-                log_file.close()
+        except Exception as error:
+            # Keep the last good checkpoint; record why the run ended.
+            self.status = "failed"
+            self._finish_timing(started, steps_at_start, log_file)
+            if self.write:
+                summary = self.summary()
+                summary["error"] = f"{type(error).__name__}: {error}"
+                write_json(self.output / SUMMARY, summary)
+            raise
+        self._finish_timing(started, steps_at_start, log_file)
         if self.write:
             self.save_checkpoint()
         summary = self.summary()
         if self.write:
             write_json(self.output / SUMMARY, summary)
         return summary
+
+    def _finish_timing(self, started, steps_at_start, log_file) -> None:
+        self._run_seconds = time.perf_counter() - started
+        self.wall_seconds += self._run_seconds
+        self._steps_this_run = self.solver.step_count - steps_at_start
+        if log_file is not None:
+            log_file.close()
 
     def summary(self) -> dict:
         import taichi as ti
@@ -357,7 +381,7 @@ class Simulation:
             "time": self.solver.time,
             "t_end": case.run.t_end,
             "wall_seconds": self.wall_seconds,
-            "particle_steps_per_second": n * steps / self.wall_seconds if self.wall_seconds > 0 else None,
+            "particle_steps_per_second": n * steps / self._run_seconds if getattr(self, "_run_seconds", 0) > 0 else None,
             "rbcsph_version": __version__,
             "taichi_version": ".".join(str(v) for v in ti.__version__),
         }
@@ -404,7 +428,9 @@ class Simulation:
         s.dt, s.dt_constraint = metadata["dt"], metadata["dt_constraint"]
         self._outputs = metadata["outputs"]
         self.wall_seconds = metadata["wall_seconds"]
-        # The cell list must see the checkpoint's order; the rates came with it.
+        # The cell list must see the checkpoint's order; the rates came with it,
+        # the predictions are rebuilt by the next kick.
+        s.integrator.synchronise_predictions()
         s.cells._bin(s.particles.position)
 
     @classmethod

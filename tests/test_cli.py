@@ -138,11 +138,11 @@ def test_render_and_plot_delegate(tmp_path, capsys, monkeypatch):
     assert "no such output folder" in capsys.readouterr().err
 
 
-def test_setup_failure_exits_1(tmp_path, capsys):
-    # Too narrow for a periodic cell list: fails in the set-up, before any kernel compiles.
+def test_too_narrow_periodic_cell_is_a_user_error(tmp_path, capsys):
+    # Too narrow for a periodic cell list: caught in the set-up, before any kernel compiles.
     code = main([str(QUICKSTART), "--out", str(tmp_path), "--set", "cell.aspect_ratio=0.1", *TINY])
     err = capsys.readouterr().err
-    assert code == 1 and "rbcsph: run failed during set-up: ValueError: periodic axis" in err
+    assert code == 2 and "cell.aspect_ratio" in err and "three kernel supports" in err
     assert "Traceback" not in err
 
 

@@ -85,6 +85,11 @@ def test_collection_lists_every_frame(sim, tmp_path):
     assert [f.name for _, f in entries] == [f"particles_{k:05d}.vtu" for k in range(3)]
     assert all(f.exists() for _, f in entries)
     assert not (tmp_path / "walls.pvd").exists() and not list(tmp_path.glob("walls_*"))
+    pv = pytest.importorskip("pyvista")  # VTK's own reader (ParaView's) sees the same collection
+    reader = pv.get_reader(tmp_path / "particles.pvd")
+    assert list(reader.time_values) == times
+    reader.set_active_time_value(times[-1])
+    assert reader.read()[0].n_points == np.count_nonzero(sim.solver.get("kind") == FLUID)
     assert no_temporaries(tmp_path)
 
 
