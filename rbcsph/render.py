@@ -88,9 +88,20 @@ def _format_rayleigh(rayleigh) -> str:
 
 
 def _tick_format(low: float, high: float) -> str:
-    """printf format giving ~3 significant digits on the colour-bar ticks of [low, high]."""
-    step = (high - low) / 4 if high > low else abs(high) or 1.0
-    return f"%.{max(0, 1 - math.floor(math.log10(step)))}f" if 1e-6 < step < 1e4 else "%.3g"
+    """printf format with just the decimals the five colour-bar ticks of [low, high] need."""
+    step = (high - low) / 4
+    for decimals in range(7):
+        if step > 0 and all(abs(round(v, decimals) - v) <= 1e-9 * max(abs(v), step) for v in (low, step)):
+            return f"%.{decimals}f"
+    return "%.3g"
+
+
+def nice_ceiling(value: float) -> float:
+    """The smallest of 1, 1.2, 1.6, 2, 2.4, 3, 4, 5, 6, 8 (x 10^k) >= ``value``: round quarter ticks."""
+    if not value > 0:
+        return 1e-12
+    scale = 10.0 ** math.floor(math.log10(value))
+    return next(m * scale for m in (1, 1.2, 1.6, 2, 2.4, 3, 4, 5, 6, 8, 10) if m * scale >= value * (1 - 1e-12))
 
 
 def _values(data: dict, field: str) -> np.ndarray:
@@ -278,7 +289,8 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     dim, height, widths : int, float, sequence of float
         The cell: dimension, L [m] and (W,) or (W, D) [m].
     speed_range : float or (float, float), optional
-        Fixed speed colour range [m/s] (a float: the maximum); default this frame's.
+        Fixed speed colour range [m/s] (a float: the maximum); default this frame's
+        maximum rounded up by :func:`nice_ceiling`.
     size : (int, int)
         Image width and height [pixels].
     path : path, optional
@@ -306,9 +318,10 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     spacing = spacing or (height * width * (depth if dim == 3 else 1.0) / max(len(points), 1)) ** (1.0 / dim)
     if field == "temperature":
         clim = (float(t_cold), float(t_hot))
-    elif speed_range is None or np.ndim(speed_range) == 0:
-        top = float(np.max(values, initial=0.0) if speed_range is None else speed_range)
-        clim = (0.0, top if top > 0 else 1e-12)
+    elif speed_range is None:
+        clim = (0.0, nice_ceiling(float(np.max(values, initial=0.0))))
+    elif np.ndim(speed_range) == 0:
+        clim = (0.0, float(speed_range) if speed_range > 0 else 1e-12)
     else:
         clim = (float(speed_range[0]), float(speed_range[1]))
     if field == "velocity":  # readable ticks: 0.0 - 4.4 mm/s rather than 0.000000 - 0.004400 m/s
@@ -408,7 +421,9 @@ def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280,
     case = load_case(out_dir / "case.resolved.toml")
     c = case.cell
     widths = (c.aspect_ratio * c.height,) + ((c.depth_ratio * c.height,) if case.dim == 3 else ())
-    speed = max(float(np.max(f.load()["speed"], initial=0.0)) for f in frames) if "velocity" in fields else None
+    speed = None
+    if "velocity" in fields:  # one range for the whole run, rounded up to round ticks
+        speed = nice_ceiling(max(float(np.max(f.load()["speed"], initial=0.0)) for f in frames))
     rayleigh = _rayleigh(out_dir, case)
     written = {field: [] for field in fields}
     for frame in frames[::every]:
