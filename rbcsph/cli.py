@@ -221,6 +221,11 @@ def _attach_writers(sim) -> None:
     writers = getattr(sim, "writers", None)
     if writers is not None and not any(isinstance(w, ParticleWriter) for w in writers):
         writers.append(ParticleWriter(sim.output, sim.case.output.write_walls))
+        render = sim.case.render
+        if render.every > 0:  # frames drawn during the run (render.every outputs apart)
+            from .movies import LiveRenderer
+
+            writers.append(LiveRenderer(render.every, render.fields, render.size))
 
 
 # -- commands -------------------------------------------------------------------------------
@@ -376,7 +381,7 @@ def main(argv=None) -> int:
             return _info(args)
         if args.command == "render":
             fields = ("temperature", "velocity") if args.field == "both" else (args.field,)
-            return _delegate(args, "render", "render_run", fields=fields, every=args.every, size=args.size,
+            return _delegate(args, "movies", "render_run", fields=fields, every=args.every, size=args.size,
                              movie=args.movie)
         return _delegate(args, "plots", "plot_run")
     except (CaseError, UserError) as exc:

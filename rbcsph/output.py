@@ -113,6 +113,7 @@ def _write_vtu(path: Path, mesh: meshio.Mesh) -> None:
         meshio.write(temporary, mesh, file_format="vtu")
         with open(temporary, "rb") as stream:
             os.fsync(stream.fileno())
+        os.chmod(temporary, 0o644)  # mkstemp makes 0600; a frame is an ordinary readable file
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)

@@ -50,6 +50,19 @@ class PhysicsOptions:
         Polynomial coefficients c_k [Pa/m^k] of a height-dependent reference
         pressure p_ref(z) = sum_k c_k z^k (z the last axis); empty: the EOS's
         constant reference pressure. See :class:`Physics`.
+    particle_spacing : float
+        dr [m], the reach of the two optional remedies below.
+    artificial_pressure : float
+        Monaghan's (2000) tensile-instability term with epsilon = this value (0 =
+        off): -m_b (R_a + R_b) (W_ab / W(dr))^n W'_ab e_ab, R_a = epsilon |P_a| / rho_a^2
+        where P_a < 0. Not derived from the Hamiltonian: it breaks exact energy
+        conservation slightly (seed §3.4.1).
+    artificial_pressure_exponent : int
+        n of that term.
+    lennard_jones_strength : float
+        D [m^2/s^2] of the repulsive wall force D ((r0/r)^12 - (r0/r)^4) e / r on fluid
+        particles within r0 = dr of a wall particle (Monaghan 1994; seed §3.4.2);
+        0 = off. A conservative pair force: its potential is in the wall energy.
     """
 
     gravity: tuple = (0.0, 0.0)
@@ -59,10 +72,16 @@ class PhysicsOptions:
     pressure_force: bool = True
     wall_min_distance: float = 0.0
     reference_pressure: tuple = ()
+    particle_spacing: float = 0.0
+    artificial_pressure: float = 0.0
+    artificial_pressure_exponent: int = 4
+    lennard_jones_strength: float = 0.0
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
             raise ValueError(f"conduction must be one of {CONDUCTION_FORMS}, got {self.conduction!r}")
+        if (self.artificial_pressure > 0 or self.lennard_jones_strength > 0) and not self.particle_spacing > 0:
+            raise ValueError("artificial pressure and the Lennard-Jones wall need particle_spacing > 0")
 
 
 @ti.data_oriented
@@ -211,6 +230,11 @@ class Physics:
             force = ti.Vector.zero(float, self.dim)
             if ti.static(self.options.pressure_force):
                 force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
+            if ti.static(self.options.artificial_pressure > 0.0):
+                force += self.artificial_pressure_pair(i, j, r_ij, r2, w)
+            if ti.static(self.options.lennard_jones_strength > 0.0):
+                if fluid_i and not fluid_j:
+                    force += self.lennard_jones_pair(r_ij, r2)
             heat = 0.0
             if ti.static(self.options.viscosity):
                 force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta)
@@ -225,6 +249,26 @@ class Physics:
             for d in ti.static(range(self.dim)):
                 acc[d] += force[d]
             acc[self.dim] += heat
+
+    @ti.func
+    def artificial_pressure_pair(self, i, j, r_ij, r2, w):
+        """Monaghan (2000) anti-clumping term, acting only where P < 0."""
+        p = self.particles
+        epsilon = self.options.artificial_pressure
+        repulsion = epsilon * (ti.max(-p.pressure_term[i], 0.0) + ti.max(-p.pressure_term[j], 0.0))
+        f = self.kernel.value(ti.sqrt(r2)) / self.kernel.value(self.options.particle_spacing)
+        return -p.mass[j] * repulsion * f ** self.options.artificial_pressure_exponent * w * r_ij
+
+    @ti.func
+    def lennard_jones_pair(self, r_ij, r2):
+        """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 = dr (repulsive only)."""
+        force = ti.Vector.zero(float, self.dim)
+        r0 = self.options.particle_spacing
+        if r2 < r0 * r0:
+            ratio2 = r0 * r0 / r2
+            ratio4 = ratio2 * ratio2
+            force = self.options.lennard_jones_strength * (ratio4 * ratio4 * ratio4 - ratio4) / r2 * r_ij
+        return force
 
     @ti.func
     def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j, beta):
@@ -293,6 +337,14 @@ class Physics:
             pressure_j = p.pressure[j] + self.pressure_shift(p.position[j])
             rho_j = p.density[j]
             acc[0] += p.mass[j] * pressure_j / (rho_j * rho_j) * self.kernel.value(ti.sqrt(r2))
+            if ti.static(self.options.lennard_jones_strength > 0.0):
+                r0 = self.options.particle_spacing
+                if r2 < r0 * r0 and r2 > 0.0:
+                    ratio4 = (r0 * r0 / r2) ** 2
+                    # phi(r) = D ((r0/r)^12 / 12 - (r0/r)^4 / 4 + 1/6), zero at r0.
+                    acc[0] += self.options.lennard_jones_strength * (
+                        ratio4 * ratio4 * ratio4 / 12.0 - ratio4 / 4.0 + 1.0 / 6.0
+                    )
 
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):

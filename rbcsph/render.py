@@ -22,13 +22,9 @@ Whether off-screen rendering works is probed once per process in a subprocess
 
 from __future__ import annotations
 
-import errno
-import json
 import math
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -389,108 +385,3 @@ def _use_font(prop) -> None:
 
     prop.SetFontFamily(4)  # VTK_FONT_FILE
     prop.SetFontFile(font_manager.findfont("DejaVu Sans"))
-
-
-def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280, 720), movie=None, fps=10,
-               **options) -> list[Path]:  # fmt: skip
-    """Render every ``every``-th particle frame of a run into ``out_dir/frames``.
-
-    Writes ``frames/{field}_{k:05d}.png`` (k: the particle frame number). The
-    temperature range is the case's plates, Ra comes from ``summary.json``
-    (else the case), the speed range is the maximum speed over all frames.
-    ``movie`` (".gif", ".mp4" or a file name with one of these suffixes; one
-    movie per field, named ``{field}.gif`` or ``{stem}_{field}{suffix}``)
-    also assembles the PNGs into an animation at ``fps`` frames per second;
-    mp4 needs imageio-ffmpeg. ``options`` go to :func:`render_frame`. Returns
-    the PNG paths, then the movie paths.
-    """
-    from .case import load_case
-    from .output import read_frames
-
-    out_dir = Path(out_dir)
-    if every < 1:
-        raise ValueError(f"every must be >= 1, got {every}")
-    unknown = set(fields) - set(FIELDS)
-    if unknown:
-        raise ValueError(f"unknown fields {sorted(unknown)}: choose from {tuple(FIELDS)}")
-    frames = read_frames(out_dir)
-    if not frames:
-        raise FileNotFoundError(errno.ENOENT, "no particle frames", str(out_dir / "particles.pvd"))
-    movies = _movie_paths(out_dir, movie, fields) if movie else {}
-    check_rendering()
-    case = load_case(out_dir / "case.resolved.toml")
-    c = case.cell
-    widths = (c.aspect_ratio * c.height,) + ((c.depth_ratio * c.height,) if case.dim == 3 else ())
-    speed = None
-    if "velocity" in fields:  # one range for the whole run, rounded up to round ticks
-        speed = nice_ceiling(max(float(np.max(f.load()["speed"], initial=0.0)) for f in frames))
-    rayleigh = _rayleigh(out_dir, case)
-    written = {field: [] for field in fields}
-    for frame in frames[::every]:
-        data = frame.load()
-        for field in fields:
-            path = out_dir / "frames" / f"{field}_{frame.index:05d}.png"
-            render_frame(data, field, case.plates.t_cold, case.plates.t_hot, frame.time, rayleigh, case.dim, c.height,
-                         widths, speed, size, path, periodic=c.sides == "periodic", **options)  # fmt: skip
-            written[field].append(path)
-    for field, path in movies.items():
-        write_movie(written[field], path, fps)
-    return [p for field in fields for p in written[field]] + list(movies.values())
-
-
-def _rayleigh(out_dir: Path, case) -> float:
-    """Ra of the run: summary.json, else the case's input, else the fluid model (needs Taichi)."""
-    try:
-        value = json.loads((out_dir / "summary.json").read_text())["rayleigh"]
-        if value is not None and math.isfinite(value):
-            return float(value)
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    if case.fluid.rayleigh is not None:
-        return float(case.fluid.rayleigh)
-    from .fluids import build_fluid
-    from .runtime import current_settings, init_taichi
-
-    if current_settings() is None:  # never re-initialise a live runtime
-        init_taichi()
-    return build_fluid(case).rayleigh
-
-
-def _movie_paths(out_dir: Path, movie, fields) -> dict[str, Path]:
-    text = str(movie)
-    if text.lstrip(".").lower() in ("gif", "mp4"):
-        return {field: out_dir / f"{field}.{text.lstrip('.').lower()}" for field in fields}
-    path = Path(movie)
-    if path.suffix.lower() not in (".gif", ".mp4"):
-        raise ValueError(f"movie must end in .gif or .mp4, got {movie!r}")
-    if len(fields) == 1:
-        return {fields[0]: path}
-    return {field: path.with_name(f"{path.stem}_{field}{path.suffix}") for field in fields}
-
-
-def write_movie(images, path, fps=10) -> Path:
-    """Assemble PNG files into a GIF (Pillow) or MP4 (imageio-ffmpeg), written atomically."""
-    import imageio.v2 as imageio
-    import imageio.v3 as iio
-
-    path = Path(path)
-    if not images:
-        raise ValueError("no images for the movie")
-    if path.suffix.lower() == ".gif":
-        frames = [iio.imread(p)[..., :3] for p in images]
-        atomic_write_bytes(path, iio.imwrite("<bytes>", frames, extension=".gif", duration=1000.0 / fps, loop=0))
-        return path
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        raise RenderError("mp4 movies need imageio-ffmpeg (pip install imageio-ffmpeg); or use .gif") from None
-    temporary = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
-    try:
-        with imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264", quality=8,
-                                pixelformat="yuv420p", macro_block_size=16) as writer:  # fmt: skip
-            for p in images:
-                writer.append_data(iio.imread(p)[..., :3])
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-    return path

@@ -96,10 +96,22 @@ class Simulation:
         physics = PhysicsOptions(gravity=gravity, background_pressure=self.fluid.background_pressure,
                                  conduction=n.conduction, viscosity=n.viscosity,
                                  wall_min_distance=0.25 * min(g.spacings),
-                                 reference_pressure=self._reference_polynomial())  # fmt: skip
+                                 reference_pressure=self._reference_polynomial(),
+                                 particle_spacing=g.spacing,
+                                 artificial_pressure=n.artificial_pressure,
+                                 artificial_pressure_exponent=n.artificial_pressure_exponent,
+                                 lennard_jones_strength=self._lennard_jones_strength())  # fmt: skip
         limits = TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number,
                                 fixed_dt=n.dt)  # fmt: skip
         return SolverSettings(c.dim, self.smoothing_length, g.lower, g.upper, periodic, physics, limits)
+
+    def _lennard_jones_strength(self) -> float:
+        """D of the optional wall barrier: given, or 0.025 c^2 (Monaghan's 5 g H
+        for a dam break is ~0.025 c^2 at his c^2 = 200 g H)."""
+        n = self.case.numerics
+        if not n.lennard_jones:
+            return 0.0
+        return n.lennard_jones_strength or 0.025 * self.fluid.sound_speed**2
 
     def _reference_polynomial(self) -> tuple:
         """Cubic fit of the hydrostatic conduction-state pressure p(z) over the

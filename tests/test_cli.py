@@ -122,9 +122,9 @@ def test_info(capsys, monkeypatch):
 
 def test_render_and_plot_delegate(tmp_path, capsys, monkeypatch):
     calls = []
-    render = types.ModuleType("rbcsph.render")
+    render = types.ModuleType("rbcsph.movies")
     render.render_run = lambda out_dir, **kwargs: calls.append((out_dir, kwargs)) or [out_dir / "movie.mp4"]
-    monkeypatch.setitem(sys.modules, "rbcsph.render", render)
+    monkeypatch.setitem(sys.modules, "rbcsph.movies", render)
     assert main(["render", str(tmp_path), "--field", "velocity", "--every", "2", "--size", "640x360",
                  "--movie", "m.mp4"]) == 0
     assert calls == [(tmp_path, {"fields": ("velocity",), "every": 2, "size": (640, 360), "movie": "m.mp4"})]

@@ -15,13 +15,19 @@ from rbcsph.boxes import box_length, periodic_box
 from rbcsph.eos import IsobaricEOS, LinearLaw
 from rbcsph.integrator import TimeStepLimits
 from rbcsph.physics import PhysicsOptions
-from rbcsph.transport import ConstantTransport
+from rbcsph.transport import ConstantTransport, TabulatedTransport
 
 CELLS = (32, 16)  # hexagonal lattice cells: 1024 particles, dr = 1 m
 LENGTH = box_length("hexagonal", CELLS, 1.0)
 
 
-def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jitter=0.05, seed=3):
+def power_law_transport():
+    """mu, lambda ~ T^0.7 (a gas) over the box's temperature range."""
+    temperature = np.linspace(0.8, 1.2, 41)
+    return TabulatedTransport(temperature, 0.02 * temperature**0.7, 0.02 * temperature**0.7)
+
+
+def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jitter=0.05, seed=3, transport=None):
     """A fluid with smooth velocity and temperature waves (Mach ~ amplitude) on a
     lattice jittered by ``jitter`` dr; c = 1 m/s, nu = kappa = 0.02 m^2/s."""
     eos = IsobaricEOS(
@@ -39,7 +45,7 @@ def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jit
 
     return periodic_box(
         eos,
-        ConstantTransport(0.02, 0.02),
+        transport or ConstantTransport(0.02, 0.02),
         CELLS,
         1.0,
         temperature=lambda x: 1.0 + 0.1 * np.sin(k[0] * x[:, 0]),
@@ -84,9 +90,13 @@ def test_momentum_and_entropy_with_dissipation():
     assert after["mass"] == pytest.approx(before["mass"], rel=1e-14)
 
 
-def test_dissipative_rates_conserve_energy_pair_by_pair():
-    """With the pressure force off, m a = F_visc: sum v.F_visc + T dS/dt = 0."""
-    solver = disturbed_box(0.05, pressure_force=False)
+@pytest.mark.parametrize("transport", ["constant", "power_law"])
+def test_dissipative_rates_conserve_energy_pair_by_pair(transport):
+    """With the pressure force off, m a = F_visc: sum v.F_visc + T dS/dt = 0, also
+    with temperature-dependent mu(T), lambda(T) (pair means keep it antisymmetric)."""
+    solver = disturbed_box(0.05, pressure_force=False, transport=power_law_transport() if transport == "power_law" else None)
+    if transport == "power_law":
+        assert np.ptp(solver.get("conductivity")) > 0.01 * solver.get("conductivity").mean()
     power = solver.get("mass")[:, None] * solver.get("velocity") * solver.get("acceleration")
     heating = solver.get("temperature") * solver.get("entropy_rate")
     residual = power.sum() + heating.sum()

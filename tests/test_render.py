@@ -12,7 +12,8 @@ from rbcsph import render
 from rbcsph.case import case_from_dict
 from rbcsph.output import ParticleWriter, read_frames
 from rbcsph.plots import plot_run
-from rbcsph.render import RenderError, check_rendering, render_frame, render_run
+from rbcsph.movies import render_run, write_movie
+from rbcsph.render import RenderError, check_rendering, render_frame
 from rbcsph.simulation import Simulation
 
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
@@ -138,7 +139,7 @@ def test_mp4_without_ffmpeg_is_a_clear_error(run, tmp_path, monkeypatch):
     png = tmp_path / "a.png"
     iio.imwrite(png, np.zeros((16, 16, 3), np.uint8))
     with pytest.raises(RenderError, match="imageio-ffmpeg"):
-        render.write_movie([png], tmp_path / "a.mp4")
+        write_movie([png], tmp_path / "a.mp4")
 
 
 def test_probe_crash_is_a_render_error(monkeypatch):

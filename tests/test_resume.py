@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from rbcsph.cli import main
 from rbcsph.io import load_checkpoint, read_diagnostics_rows
