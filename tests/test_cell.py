@@ -82,14 +82,17 @@ def test_conduction_nusselt_is_one(conduction_run):
     assert record["max_speed"] < 1e-3 * conduction_run.fluid.free_fall_velocity
 
 
-def test_energy_budget_closes():
+@pytest.mark.parametrize("barrier", ["none", "lennard_jones"])
+def test_energy_budget_closes(barrier):
     """Closed convecting box: E(t) - E(0) = heat given by the plates, within 1 %
-    of the heat that flowed through the cell."""
+    of the heat that flowed through the cell; also with the (conservative)
+    Lennard-Jones wall barrier, whose potential is part of the wall energy."""
+    extra = ["numerics.lennard_jones=true"] if barrier == "lennard_jones" else []
     case = case_from_dict(
         case_dict("quickstart.toml"),
         "budget",
         ["cell.sides=walls", "cell.aspect_ratio=1.0", "resolution.particles_per_height=16",
-         "initial.perturbation=random", "initial.amplitude=0.3"],  # fmt: skip
+         "initial.perturbation=random", "initial.amplitude=0.3", *extra],  # fmt: skip
     )
     simulation = Simulation(case, write=False)
     solver = simulation.solver

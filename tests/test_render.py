@@ -179,3 +179,15 @@ def test_side_walls_and_3d_frames(rendering, run):
         assert image.shape == (360, 640, 3) and image.std() > 20
         if field == "temperature":
             assert near(image, HOT, 40.0).sum() > 100 and near(image, COLD, 40.0).sum() > 100
+
+
+def test_live_renderer_draws_every_kth_output(rendering, run):
+    """render.every: frames drawn during a run, after the particle writer."""
+    from rbcsph.movies import LiveRenderer
+
+    sim, out = run
+    live = LiveRenderer(every=2, fields=("temperature",), size=SIZE)
+    first, second, third = live(sim), live(sim), live(sim)
+    assert len(first) == 1 and second == [] and len(third) == 1
+    image = iio.imread(first[0])
+    assert image.shape[:2] == (SIZE[1], SIZE[0]) and image.std() > 5
