@@ -211,6 +211,18 @@ class _Signals:
             signal.signal(number, handler)
 
 
+def _plot(out_dir) -> None:
+    """The end-of-run plots (Nu, kinetic energy, temperature profile); a plotting
+    problem is reported, never turned into a failed run."""
+    try:
+        from .plots import plot_run
+
+        for path in plot_run(out_dir):
+            log.info("wrote %s", path)
+    except Exception as exc:  # noqa: BLE001 - the run itself succeeded
+        print(f"warning: no plots: {type(exc).__name__}: {exc}", file=sys.stderr)
+
+
 def _attach_writers(sim) -> None:
     """Particle frames (VTU/PVD) at every output, which ``render`` reads back."""
     try:
@@ -297,6 +309,7 @@ def _run(args, resume: bool) -> int:
         last = progress.last
         print(f"Nu at t = {last['time']:.4g} s (averaging window not reached): bottom {last['nusselt_bottom']:.4f}, "
               f"top {last['nusselt_top']:.4f}, volume {last['nusselt_volume']:.4f}")
+    _plot(sim.output)
     print(f"outputs in {sim.output}")
     return 0
 

@@ -23,6 +23,7 @@ Whether off-screen rendering works is probed once per process in a subprocess
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
@@ -49,6 +50,16 @@ def check_rendering(timeout: float = 180.0) -> None:
     """Raise :class:`RenderError` unless a tiny off-screen render works (probed once, in a subprocess)."""
     global _probe_result
     if _probe_result is None:
+        if not os.environ.get("DISPLAY") and "VTK_DEFAULT_OPENGL_WINDOW" not in os.environ:
+            # Headless: try EGL directly, which spares VTK's "bad X server" warning.
+            egl = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
+            try:
+                quiet = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                                       timeout=timeout, env=egl)  # fmt: skip
+                if quiet.returncode == 0 and "WARN" not in quiet.stderr:
+                    os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+            except (subprocess.TimeoutExpired, OSError):
+                pass
         try:
             done = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=timeout)
             lines = [line for line in done.stderr.splitlines() if line.strip()]
