@@ -106,7 +106,7 @@ class VelocityVerlet:
                 p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
 
     @ti.kernel
-    def _reduce_extrema(self):
+    def _reduce_extrema(self) -> ti.types.vector(5, float):
         p = self.particles
         self._extrema[0] = 0.0
         self._extrema[1] = 0.0
@@ -125,11 +125,12 @@ class VelocityVerlet:
                 if p.conductivity[i] > 0.0:
                     heat_capacity = self.eos.heat_capacity_v(rho, p.entropy[i] / p.mass[i])
                     ti.atomic_min(self._extrema[4], rho * heat_capacity / p.conductivity[i])
+        # Returned by value: cheaper than a to_numpy() of the field every step.
+        return ti.Vector([self._extrema[k] for k in ti.static(range(5))])
 
     def extrema(self) -> dict[str, float]:
         """Max speed, sound speed and acceleration and the diffusive ratios over the fluid."""
-        self._reduce_extrema()
-        values = self._extrema.to_numpy().astype(float)
+        values = [float(v) for v in self._reduce_extrema()]
         return {
             "max_speed": values[0],
             "max_sound_speed": values[1],

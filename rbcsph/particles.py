@@ -83,14 +83,12 @@ class ParticleSet:
         self.specs = {spec.name: spec for spec in FIELDS}
         for spec in FIELDS:
             setattr(self, spec.name, self._allocate(spec))
-        # Scratch buffers for the permutation into cell order (one per layout).
-        self._scratch_float = ti.field(float, count)
-        self._scratch_int = ti.field(ti.i32, count)
-        self._scratch_vector = ti.Vector.field(dim, float, count)
-        moved = [s for s in FIELDS if s.permuted]
-        self._float_fields = [getattr(self, s.name) for s in moved if s.shape == "scalar" and s.dtype == "float"]
-        self._int_fields = [getattr(self, s.name) for s in moved if s.dtype == "int"]
-        self._vector_fields = [getattr(self, s.name) for s in moved if s.shape == "vector"]
+        # The permutation into cell order gathers every moved field into its own
+        # scratch copy in one parallel loop and copies back in a second: two
+        # kernel tasks per step instead of two per field (at small N the task
+        # launches, not the copies, set the cost).
+        self._moved = [getattr(self, s.name) for s in FIELDS if s.permuted]
+        self._scratch = [self._allocate(s) for s in FIELDS if s.permuted]
 
     def _allocate(self, spec: FieldSpec):
         if spec.shape == "vector":
@@ -126,23 +124,14 @@ class ParticleSet:
     # -- reordering ------------------------------------------------------------
     @ti.kernel
     def permute(self, order: ti.template()):
-        """Gather every field into the order ``new[k] = old[order[k]]``.
+        """Gather every moved field into the order ``new[k] = old[order[k]]``.
 
         Keeping particles in cell order makes neighbours near in memory; a
         shuffled order is 2-3x slower (performance.md A.3).
         """
-        for field in ti.static(self._float_fields):
-            for k in range(self.count):
-                self._scratch_float[k] = field[order[k]]
-            for k in range(self.count):
-                field[k] = self._scratch_float[k]
-        for field in ti.static(self._int_fields):
-            for k in range(self.count):
-                self._scratch_int[k] = field[order[k]]
-            for k in range(self.count):
-                field[k] = self._scratch_int[k]
-        for field in ti.static(self._vector_fields):
-            for k in range(self.count):
-                self._scratch_vector[k] = field[order[k]]
-            for k in range(self.count):
-                field[k] = self._scratch_vector[k]
+        for k in range(self.count):
+            for field, scratch in ti.static(zip(self._moved, self._scratch)):
+                scratch[k] = field[order[k]]
+        for k in range(self.count):
+            for field, scratch in ti.static(zip(self._moved, self._scratch)):
+                field[k] = scratch[k]
