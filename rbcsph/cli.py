@@ -242,7 +242,7 @@ def _attach_writers(sim) -> None:
 
 # -- commands -------------------------------------------------------------------------------
 def _run(args, resume: bool) -> int:
-    from .io import CHECKPOINT, SUMMARY, write_json
+    from .io import CHECKPOINT
 
     overrides = _overrides(args)
     if resume:
@@ -283,12 +283,8 @@ def _run(args, resume: bool) -> int:
         progress.close()
         log.debug("run failed", exc_info=True)
         reason = f"{type(exc).__name__}: {exc}"
-        if sim.write:  # the summary says why; the checkpoint stays the last good one
-            sim.status = "failed"
-            try:
-                write_json(sim.output / SUMMARY, {**sim.summary(), "error": reason})
-            except Exception:
-                log.debug("could not write the summary", exc_info=True)
+        # Simulation.run wrote summary.json (status, reason, failure frame) and kept
+        # the last good checkpoint.
         print(f"rbcsph: run failed: {reason}", file=sys.stderr)
         print(f"rbcsph: outputs up to the failure are in {sim.output}", file=sys.stderr)
         return 1

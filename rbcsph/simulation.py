@@ -24,6 +24,7 @@ from . import __version__
 from .cell import lattice_points, make_geometry
 from .diagnostics import COLUMNS, CellDiagnostics
 from .fluids import build_fluid
+from .health import RunFailure, check_state
 from .integrator import TimeStepLimits
 from .io import CHECKPOINT, DIAGNOSTICS, SUMMARY, DiagnosticsLog, load_checkpoint, save_checkpoint, write_json
 from .particles import FLUID
@@ -33,6 +34,18 @@ from .solver import Solver, SolverSettings
 log = logging.getLogger(__name__)
 
 DEFAULT_LATTICE = {2: "hexagonal", 3: "bcc"}
+
+
+def _git_commit() -> str | None:
+    """The commit of the rbcsph checkout, if it is one (for tracing results)."""
+    import subprocess
+
+    try:
+        done = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                              text=True, timeout=10)  # fmt: skip
+        return done.stdout.strip() or None if done.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
 
 
 class Simulation:
@@ -320,6 +333,8 @@ class Simulation:
                     log_file.append(self.record())
                 for writer in self.writers:
                     writer(self)
+                if self.write:  # a last good state exists even if the first interval fails
+                    self.save_checkpoint()
             while s.time < case.run.t_end * (1 - 1e-12):
                 if case.run.max_steps is not None and s.step_count >= case.run.max_steps:
                     break
@@ -336,6 +351,7 @@ class Simulation:
                     outputs += 1
                     self._outputs = outputs
                     next_output += interval
+                    check_state(self)  # raises RunFailure before anything of this state is kept
                     for writer in self.writers:
                         writer(self)
                     if self.write and outputs % case.output.checkpoint_every == 0:
@@ -348,12 +364,16 @@ class Simulation:
             if self.status == "running":
                 self.status = "completed"  # max_steps reached
         except Exception as error:
-            # Keep the last good checkpoint; record why the run ended.
+            # Keep the last good checkpoint; record why the run ended and, for a
+            # blow-up, a frame of the failing state to look at.
             self.status = "failed"
             self._finish_timing(started, steps_at_start, log_file)
             if self.write:
                 summary = self.summary()
                 summary["error"] = f"{type(error).__name__}: {error}"
+                if isinstance(error, RunFailure):
+                    summary["failure"] = error.reason
+                    summary["failure_frame"] = str(self._write_failure_frame())
                 write_json(self.output / SUMMARY, summary)
             raise
         self._finish_timing(started, steps_at_start, log_file)
@@ -363,6 +383,20 @@ class Simulation:
         if self.write:
             write_json(self.output / SUMMARY, summary)
         return summary
+
+    def _write_failure_frame(self):
+        """The failing state as ``failure.vtu`` (ParaView), beside the good frames."""
+        from .output import particle_mesh, _write_vtu
+
+        p = self.solver.particles
+        state = {name: self.solver.get(name) for name in ("position", "velocity", "temperature", "density",
+                                                              "pressure", "entropy", "mass", "kind", "identity")}  # fmt: skip
+        path = self.output / "failure.vtu"
+        try:
+            _write_vtu(path, particle_mesh(state, np.ones(p.count, dtype=bool), self.solver.time))
+        except Exception as error:  # noqa: BLE001 - the report matters more than the frame
+            log.warning("could not write %s: %s", path, error)
+        return path
 
     def _finish_timing(self, started, steps_at_start, log_file) -> None:
         self._run_seconds = time.perf_counter() - started
@@ -412,6 +446,8 @@ class Simulation:
                     summary[f"{name}_mean"] = float(np.mean(values)) if values.size else None
                 summary["escaped_max"] = int(np.max(series["escaped"]))
                 summary["mach_max"] = float(np.max(series["mach_max"]))
+        summary["warnings"] = self.warnings(self.info())
+        summary["git_commit"] = _git_commit()
         summary["case_resolved"] = case.to_dict()
         return summary
 

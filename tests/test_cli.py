@@ -171,6 +171,4 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "warning: coarse"
     assert err[1] == "rbcsph: run failed: FloatingPointError: time step is nan"
-    assert str(tmp_path / "run") in err[2]
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary == {"status": "failed", "error": "FloatingPointError: time step is nan"}
+    assert str(tmp_path / "run") in err[2]  # (summary.json is Simulation.run's job: tests/test_failures.py)

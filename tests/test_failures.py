@@ -1,0 +1,84 @@
+"""Blow-ups end in a clear message, exit code 1 and intact earlier outputs; the
+same case and seed give bitwise the same diagnostics; a SIGKILLed run resumes
+from its last checkpoint to the uninterrupted result."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rbcsph.cli import main
+from rbcsph.io import load_checkpoint, read_diagnostics_rows
+from rbcsph.output import read_frames
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICKSTART = str(ROOT / "cases" / "quickstart.toml")
+TINY = ["--no-progress", "--set", "resolution.particles_per_height=12", "--set", "output.interval=0.01"]
+
+
+def failed_run(tmp_path, capsys, *overrides):
+    code = main([QUICKSTART, "--out", str(tmp_path), *TINY, *[a for o in overrides for a in ("--set", o)]])
+    err = capsys.readouterr().err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    return code, err, summary
+
+
+def assert_outputs_intact(directory: Path):
+    assert read_diagnostics_rows(directory / "diagnostics.csv")  # the t = 0 record at least
+    assert read_frames(directory)  # a valid particles.pvd
+    arrays, metadata = load_checkpoint(directory / "checkpoint.npz")  # the last good state
+    assert all(np.isfinite(arrays[k]).all() for k in ("position", "velocity", "entropy"))
+    assert (directory / "failure.vtu").exists()  # the failing state, for inspection
+
+
+def test_absurd_time_step_fails_clearly(tmp_path, capsys):
+    code, err, summary = failed_run(tmp_path, capsys, "numerics.dt=2e-3", "run.t_end=0.5")
+    assert code == 1
+    assert "rbcsph: run failed: RunFailure:" in err and "Traceback" not in err
+    assert "exceeds the acoustic limit" in err and "particle" in err and "step" in err
+    assert summary["status"] == "failed" and summary["failure"] in ("escaped", "not_finite", "density")
+    assert_outputs_intact(tmp_path)
+
+
+def test_too_low_sound_speed_fails_clearly(tmp_path, capsys):
+    code, err, summary = failed_run(tmp_path, capsys, "numerics.sound_speed=0.35", "initial.amplitude=1.0",
+                                    "initial.perturbation=random", "run.t_end=1.0")  # fmt: skip
+    assert code == 1 and "raise the sound speed" in err or "sound_speed_factor" in err
+    assert summary["status"] == "failed"
+    assert_outputs_intact(tmp_path)
+    frames = read_frames(tmp_path)
+    assert len(frames) > 10 and frames[-1].time < summary["time"]  # the good frames before the failure
+
+
+REPRO = [*TINY, "--set", "run.max_steps=60", "--set", "output.interval=0.002", "--set", "output.diagnostics_every=5",
+         "--set", "initial.settle_time=0.5"]  # fmt: skip
+
+
+def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path, capsys):
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    assert main([QUICKSTART, "--out", str(a), *REPRO]) == 0
+    assert main([QUICKSTART, "--out", str(b), *REPRO]) == 0
+    assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
+    assert json.loads((a / "summary.json").read_text())["git_commit"] == json.loads(
+        (b / "summary.json").read_text())["git_commit"]  # fmt: skip
+    # SIGKILL: no handler runs; at most the data since the last output is lost.
+    longer = [a if a != "run.max_steps=60" else "run.max_steps=100000" for a in REPRO]
+    process = subprocess.Popen([sys.executable, "-m", "rbcsph", QUICKSTART, "--out", str(c), *longer],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        try:
+            if load_checkpoint(c / "checkpoint.npz")[1]["step"] >= 30:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert load_checkpoint(c / "checkpoint.npz")[1]["step"] < 60
+    assert main(["--resume", str(c), "--max-steps", "60", "--no-progress"]) == 0
+    assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
