@@ -99,6 +99,14 @@ class FluidModel:
         }
 
 
+def _check_plates(case, temperature_range) -> None:
+    """Both plate temperatures inside the EOS's range (a user error, not a crash)."""
+    low, high = temperature_range
+    for key, value in (("plates.t_hot", case.plates.t_hot), ("plates.t_cold", case.plates.t_cold)):
+        if not low < value < high:
+            raise FluidError(key, f"{value:g} K is outside the range of the {case.fluid.eos} EOS ({low:g}, {high:g}) K")
+
+
 def isobaric_state(eos, pressure: float, temperature: float) -> tuple[float, float]:
     """(rho, s) of the EOS at (p, T), by secant iteration on rho."""
 
@@ -147,6 +155,7 @@ def build_fluid(case) -> FluidModel:
     height, gravity = case.cell.height, f.gravity
     if f.eos == "linear":
         law, density, expansion, heat_capacity = _linear(case, t_mean, delta_t)
+        _check_plates(case, law.temperature_range)
         eos_factory = lambda c: IsobaricEOS(law, pressure=f.pressure, sound_speed=c)
         reference_pressure = f.pressure
     elif f.eos == "stiffened_gas":
@@ -156,6 +165,7 @@ def build_fluid(case) -> FluidModel:
         eos = StiffenedGas(density=g.density, pressure=g.pressure, sound_speed=g.sound_speed, gamma=g.gamma,
                            heat_capacity_v=g.heat_capacity_v)  # fmt: skip
         reference_pressure = g.pressure
+        _check_plates(case, eos.temperature_range)
         density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
         eos_factory = lambda c: eos
     elif f.eos == "quadratic_fit":
@@ -163,6 +173,7 @@ def build_fluid(case) -> FluidModel:
             raise FluidError("fluid.quadratic_fit.coefficients_file", "fitted coefficient files arrive with the helium issue")
         eos = QuadraticFit.thesis_helium()
         reference_pressure = eos.reference_pressure
+        _check_plates(case, eos.temperature_range)
         density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
         eos_factory = lambda c: eos
     else:

@@ -294,6 +294,9 @@ class Simulation:
             found.append(f"expected Mach {info['expected_mach']:.3f} > 0.1: raise numerics.sound_speed_factor")
         if info["compression"] > 0.05:
             found.append(f"hydrostatic compression g L / c^2 = {info['compression']:.3f} > 0.05: raise the sound speed")
+        if info["dt_constraint"] not in ("acoustic", "fixed"):
+            found.append(f"dt = {info['dt']:.3g} s is set by the {info['dt_constraint']} limit, not the acoustic one: "
+                         f"diffusion, not sound, sets the cost of this run")  # fmt: skip
         rayleigh = info["rayleigh"]
         if rayleigh > 0 and math.isfinite(rayleigh):
             boundary_layer = 0.5 * self.geometry.height / max(1.0, 0.14 * rayleigh ** (2 / 7))  # L / (2 Nu)

@@ -82,3 +82,47 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path, cap
     assert load_checkpoint(c / "checkpoint.npz")[1]["step"] < 60
     assert main(["--resume", str(c), "--max-steps", "60", "--no-progress"]) == 0
     assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
+
+
+def test_each_unphysical_state_is_named():
+    """check_state names NaN, density, temperature, escape and Mach failures."""
+    import pytest
+
+    from rbcsph.case import load_case
+    from rbcsph.health import RunFailure, check_state
+    from rbcsph.simulation import Simulation
+
+    case = load_case(QUICKSTART, ["resolution.particles_per_height=12", "initial.settle_time=0.0"])
+    sim = Simulation(case, write=False)
+    p = sim.solver.particles
+    fluid = int(np.flatnonzero(p.get("kind") == 0)[0])
+    check_state(sim)  # the initial state is healthy
+    spacing = sim.geometry.spacings[-1]
+    edits = {
+        "not_finite": ("velocity", lambda v: v.__setitem__((fluid, 0), np.nan)),
+        "density": ("density", lambda v: v.__setitem__(fluid, 0.1 * v[fluid])),
+        "temperature": ("temperature", lambda v: v.__setitem__(fluid, 1e6)),
+        "escaped": ("position", lambda v: v.__setitem__((fluid, -1), -2.0 * spacing)),
+        "mach": ("velocity", lambda v: v.__setitem__((fluid, 0), 10.0 * sim.fluid.sound_speed)),
+    }
+    for reason, (name, edit) in edits.items():
+        original = p.get(name)
+        changed = original.copy()
+        edit(changed)
+        p.set(name, changed)
+        with pytest.raises(RunFailure) as failure:
+            check_state(sim)
+        assert failure.value.reason == reason
+        assert "particle" in str(failure.value) and "Likely cause" in str(failure.value)
+        p.set(name, original)
+    check_state(sim)
+
+
+def test_plate_outside_the_eos_range_is_a_user_error(tmp_path, capsys):
+    text = Path(QUICKSTART).read_text().replace("rayleigh = 1.0e4", "viscosity = 1e-6").replace(
+        "prandtl = 0.71", "conductivity = 0.01").replace('eos = "linear"', 'eos = "quadratic_fit"')  # fmt: skip
+    case = tmp_path / "fit.toml"
+    case.write_text(text)
+    assert main([str(case), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plates.t_hot" in err[0] and "(4.75, 5.25) K" in err[0]
