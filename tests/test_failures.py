@@ -58,17 +58,24 @@ REPRO = [*TINY, "--set", "run.max_steps=60", "--set", "output.interval=0.002", "
          "--set", "initial.settle_time=0.5"]  # fmt: skip
 
 
-def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path, capsys):
+def cli(*args, wait=True):
+    """rbcsph in a fresh process, as a user runs it (the reproducibility contract)."""
+    command = [sys.executable, "-m", "rbcsph", *args]
+    if not wait:
+        return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.run(command, capture_output=True, text=True, timeout=600).returncode
+
+
+def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
     a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
-    assert main([QUICKSTART, "--out", str(a), *REPRO]) == 0
-    assert main([QUICKSTART, "--out", str(b), *REPRO]) == 0
+    assert cli(QUICKSTART, "--out", str(a), *REPRO) == 0
+    assert cli(QUICKSTART, "--out", str(b), *REPRO) == 0
     assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
     assert json.loads((a / "summary.json").read_text())["git_commit"] == json.loads(
         (b / "summary.json").read_text())["git_commit"]  # fmt: skip
     # SIGKILL: no handler runs; at most the data since the last output is lost.
     longer = [a if a != "run.max_steps=60" else "run.max_steps=100000" for a in REPRO]
-    process = subprocess.Popen([sys.executable, "-m", "rbcsph", QUICKSTART, "--out", str(c), *longer],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    process = cli(QUICKSTART, "--out", str(c), *longer, wait=False)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline:
         time.sleep(0.5)
@@ -80,7 +87,7 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path, cap
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert load_checkpoint(c / "checkpoint.npz")[1]["step"] < 60
-    assert main(["--resume", str(c), "--max-steps", "60", "--no-progress"]) == 0
+    assert cli("--resume", str(c), "--max-steps", "60", "--no-progress") == 0
     assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
 
 
