@@ -282,7 +282,10 @@ class Simulation:
             "dt": dt,
             "dt_constraint": constraint,
             "steps": steps,
-            "estimated_wall_seconds": steps * n / 2.0e6,  # ~2 M particle-steps/s on one core
+            # Measured on a 2-core machine (benchmarks/throughput.py, one thread):
+            # ~0.9 us per particle-step in 2-D (35 neighbours), ~6 us in 3-D, plus
+            # ~1.5 ms of launches, diagnostics and output per step.
+            "estimated_wall_seconds": steps * (n * (0.9e-6 if self.case.dim == 2 else 6.0e-6) + 1.5e-3),
         }
         info["warnings"] = self.warnings(info)
         return info
