@@ -131,12 +131,14 @@ def profile(solver, height: float, bins: int) -> tuple[np.ndarray, np.ndarray]:
     """Horizontally averaged fluid temperature in ``bins`` slabs of the height."""
     p = solver.particles
     fluid = p.get("kind") == FLUID
-    z = p.get("position")[fluid, -1]
-    temperature = p.get("temperature")[fluid]
+    return slab_means(p.get("position")[fluid, -1], p.get("temperature")[fluid], height, bins)
+
+
+def slab_means(heights: np.ndarray, values: np.ndarray, height: float, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """Slab centres and the mean of ``values`` in ``bins`` horizontal slabs of [0, height]."""
     edges = np.linspace(0.0, height, bins + 1)
-    index = np.clip(np.digitize(z, edges) - 1, 0, bins - 1)
-    sums = np.bincount(index, weights=temperature, minlength=bins)
+    index = np.clip(np.digitize(heights, edges) - 1, 0, bins - 1)
+    sums = np.bincount(index, weights=values, minlength=bins)
     counts = np.bincount(index, minlength=bins)
-    centres = 0.5 * (edges[1:] + edges[:-1])
     with np.errstate(invalid="ignore", divide="ignore"):
-        return centres, sums / counts
+        return 0.5 * (edges[1:] + edges[:-1]), sums / counts

@@ -172,7 +172,7 @@ class Physics:
         p = self.particles
         if r2 > 0.0 and p.kind[j] != ADIABATIC_WALL:
             t_i = p.temperature[i]
-            volume_j = p.mass[j] / p.density[j]
+            volume_j = p.volume[j]
             w = self.kernel.derivative_over_r(ti.sqrt(r2))
             acc -= volume_j * (t_i - t_i * t_i / p.temperature[j]) * w * r_ij
 
@@ -334,9 +334,7 @@ class Physics:
     def wall_potential_pair(self, i, j, r_ij, r2, acc: ti.template()):
         p = self.particles
         if p.kind[j] != FLUID:
-            pressure_j = p.pressure[j] + self.pressure_shift(p.position[j])
-            rho_j = p.density[j]
-            acc[0] += p.mass[j] * pressure_j / (rho_j * rho_j) * self.kernel.value(ti.sqrt(r2))
+            acc[0] += p.mass[j] * p.pressure_term[j] * self.kernel.value(ti.sqrt(r2))
             if ti.static(self.options.lennard_jones_strength > 0.0):
                 r0 = self.options.particle_spacing
                 if r2 < r0 * r0 and r2 > 0.0:

@@ -52,16 +52,6 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
-def horizontal_profile(heights, temperature, height: float, bins: int):
-    """Mean temperature in ``bins`` horizontal slabs of [0, height] (as rbcsph.diagnostics.profile)."""
-    edges = np.linspace(0.0, height, bins + 1)
-    index = np.clip(np.digitize(heights, edges) - 1, 0, bins - 1)
-    sums = np.bincount(index, weights=temperature, minlength=bins)
-    counts = np.bincount(index, minlength=bins)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return 0.5 * (edges[1:] + edges[:-1]), sums / counts
-
-
 def plot_nusselt(series: dict, path) -> Path:
     figure, ax = _figure()
     t = series["time"]
@@ -88,7 +78,9 @@ def plot_kinetic_energy(series: dict, path, dim: int) -> Path:
 def plot_temperature_profile(frame, path, t_hot: float, t_cold: float, height: float, dim: int, bins: int) -> Path:
     data = frame.load()
     z = data["points"][:, dim - 1]  # the height axis: VTK y in 2-D, z in 3-D (rbcsph.output)
-    centres, mean = horizontal_profile(z, data["temperature"], height, bins)
+    from .diagnostics import slab_means  # (imports taichi: only when a profile is drawn)
+
+    centres, mean = slab_means(z, data["temperature"], height, bins)
     figure, ax = _figure((4.8, 4.8))
     fraction = np.linspace(0.0, 1.0, 2)
     ax.plot(t_hot - (t_hot - t_cold) * fraction, fraction, color="0.45", linestyle="--", label="conduction")

@@ -102,14 +102,14 @@ class Simulation:
                     raise FluidError(key, f"the periodic width {width:.4g} m is less than three kernel supports "
                                      f"({3 * support:.4g} m): widen the cell or raise resolution.particles_per_height")  # fmt: skip
 
-    def _settings(self) -> SolverSettings:
+    def _settings(self, reference_pressure: tuple) -> SolverSettings:
         c, n, g = self.case, self.case.numerics, self.geometry
         periodic = (g.periodic,) * (c.dim - 1) + (False,)
         gravity = (0.0,) * (c.dim - 1) + (-self.fluid.gravity,)
         physics = PhysicsOptions(gravity=gravity, background_pressure=self.fluid.background_pressure,
                                  conduction=n.conduction, viscosity=n.viscosity,
                                  wall_min_distance=0.25 * min(g.spacings),
-                                 reference_pressure=self._reference_polynomial(),
+                                 reference_pressure=reference_pressure,
                                  particle_spacing=g.spacing,
                                  artificial_pressure=n.artificial_pressure,
                                  artificial_pressure_exponent=n.artificial_pressure_exponent,
@@ -125,14 +125,6 @@ class Simulation:
         if not n.lennard_jones:
             return 0.0
         return n.lennard_jones_strength or 0.025 * self.fluid.sound_speed**2
-
-    def _reference_polynomial(self) -> tuple:
-        """Cubic fit of the hydrostatic conduction-state pressure p(z) over the
-        cell and its walls: the reference pressure of the force (see Physics)."""
-        g = self.geometry
-        z = np.linspace(g.lower[-1], g.upper[-1], 401)
-        grid, pressure, _ = self.hydrostatic_profile(z)
-        return tuple(np.polynomial.polynomial.polyfit(grid, pressure, 3))
 
     def conduction_temperature(self, z: np.ndarray) -> np.ndarray:
         """The conductive profile T_hot - dT z / L, held at the plate values beyond them."""
@@ -199,7 +191,9 @@ class Simulation:
             "pressure": pressure,
             **wall_normals,
         }
-        solver = Solver(self._settings(), self.fluid.eos, self.fluid.transport, particles)
+        # The force's reference pressure: a cubic fit of this same hydrostatic profile.
+        reference = tuple(np.polynomial.polynomial.polyfit(grid, pressure_grid, 3))
+        solver = Solver(self._settings(reference), self.fluid.eos, self.fluid.transport, particles)
         solver.adjust_masses(lambda x: np.interp(x[:, -1], grid, density_grid), uniform=True)
         return solver, plate
 
