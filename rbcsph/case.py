@@ -204,7 +204,7 @@ class Numerics(_Section):
         None, "c / U_ff; default max(20, sqrt(20 / (alpha dT))) (physics.md §4 limits).", gt=1, le=10000)
     background_pressure: float | None = _f(None, "Background pressure (instead of the factor).", "Pa", ge=0)
     background_pressure_factor: float | None = _f(
-        None, "Background pressure / (rho0 U_ff^2); default 0.25 (see rbcsph.fluids).", ge=0, le=1000)
+        None, "Background pressure / (rho0 U_ff^2); default 0: a background pressure makes the particle fluid elastic (see rbcsph.fluids).", ge=0, le=1000)
     conduction: Literal["pairwise", "two_step"] = _f("pairwise", "Heat-conduction discretisation.")
     viscosity: bool = _f(True, "Physical viscosity on/off.")
     artificial_pressure: float = _f(0.0, "Monaghan tensile-instability epsilon; 0 = off.", ge=0, le=1)

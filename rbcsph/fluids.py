@@ -196,11 +196,12 @@ def build_fluid(case) -> FluidModel:
     if n.background_pressure is not None:
         background = n.background_pressure
     else:
-        # The force sees P = p - p_hydrostatic(z) + p_bg (rbcsph.physics.Physics), so
-        # P ~ p_bg + dynamic pressure: p_bg must cover the dynamic pressure drop
-        # (~rho (0.3 U_ff)^2) against tensile instability, and stay small, since a
-        # particle lattice resists shear with a modulus ~ P.
-        factor = 0.25 if n.background_pressure_factor is None else n.background_pressure_factor
+        # The force sees P = p - p_hydrostatic(z) + p_bg (rbcsph.physics.Physics). A
+        # particle lattice resists shear with a modulus ~ P, so any p_bg makes the
+        # fluid elastic: at p_bg = 0.25 rho U_ff^2 (and even 0.05) the Ra = 2000 roll
+        # mode oscillates instead of growing; at 0 it grows at the linear-theory rate
+        # (docs/method.md §4, docs/validation.md). Hence no background pressure.
+        factor = 0.0 if n.background_pressure_factor is None else n.background_pressure_factor
         velocity_scale = free_fall if free_fall > 0 else sound_speed / 20.0
         background = factor * density * velocity_scale**2
     return FluidModel(

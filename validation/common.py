@@ -1,0 +1,228 @@
+"""What every validation study shares: running cases through the CLI, reading
+their diagnostics, and writing a results JSON with the provenance of each number.
+
+Each case runs as its own ``python -m rbcsph run`` process (exactly what a user
+runs), single-threaded, ``--workers`` at a time. A run whose folder already holds
+a completed summary for the same command is not repeated, so a study that was
+stopped picks up where it left off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import dataclasses
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = ROOT / "cases"
+RESULTS = Path(__file__).resolve().parent / "results"
+FIGURES = ROOT / "docs" / "figures"
+RUNS = ROOT / "runs" / "validation"
+
+
+@dataclasses.dataclass
+class CaseRun:
+    """One CLI run: a case file, its overrides and its output folder."""
+
+    name: str
+    case: Path
+    overrides: dict
+    out: Path
+
+    def command(self, threads: int) -> list[str]:
+        command = [sys.executable, "-m", "rbcsph", "run", str(self.case), "--out", str(self.out),
+                   "--threads", str(threads), "--no-progress"]  # fmt: skip
+        for key, value in self.overrides.items():
+            command += ["--set", f"{key}={_toml_value(value)}"]
+        return command
+
+    @property
+    def summary_path(self) -> Path:
+        return self.out / "summary.json"
+
+    def summary(self) -> dict | None:
+        try:
+            return json.loads(self.summary_path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def done(self) -> bool:
+        marker = self.out / "validation_command.json"
+        summary = self.summary()
+        if summary is None or summary.get("status") != "completed" or not marker.exists():
+            return False
+        return json.loads(marker.read_text()) == {"case": str(self.case), "overrides": self.overrides}
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        from rbcsph.io import read_diagnostics
+
+        return read_diagnostics(self.out / "diagnostics.csv")
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return repr(value)
+
+
+def execute(run: CaseRun, threads: int = 1) -> dict:
+    """Run one case unless it is done; returns its summary (raises if it failed)."""
+    if run.done():
+        return run.summary()
+    run.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    with (run.out / "log.txt").open("w") as log:
+        result = subprocess.run(run.command(threads), stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+    summary = run.summary() or {}
+    if result.returncode != 0:
+        raise RuntimeError(f"{run.name}: rbcsph exited with {result.returncode} (see {run.out / 'log.txt'})")
+    (run.out / "validation_command.json").write_text(json.dumps({"case": str(run.case), "overrides": run.overrides}))
+    print(f"  {run.name}: done in {time.perf_counter() - started:.0f} s", flush=True)
+    return summary
+
+
+def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str, dict]:
+    """Run the cases ``workers`` at a time; failures are reported, not fatal."""
+    summaries = {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(execute, run, threads): run for run in runs}
+        for future in concurrent.futures.as_completed(futures):
+            run = futures[future]
+            try:
+                summaries[run.name] = future.result()
+            except RuntimeError as error:
+                print(f"  FAILED {error}", flush=True)
+                summaries[run.name] = {"status": "failed", "error": str(error)}
+    return summaries
+
+
+def parser(description: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--workers", type=int, default=2, help="cases run at the same time (one thread each)")
+    p.add_argument("--quick", action="store_true", help="the reduced version the slow test runs")
+    p.add_argument("--runs", type=Path, default=RUNS, help="where the case outputs go")
+    p.add_argument("--results", type=Path, default=RESULTS, help="where the study JSON goes")
+    p.add_argument("--no-figures", action="store_true")
+    return p
+
+
+def provenance() -> dict:
+    from rbcsph.simulation import _git_commit
+
+    return {
+        "git_commit": _git_commit(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "machine": f"{platform.node()} {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}",
+    }
+
+
+def write_results(path: Path, data: dict) -> Path:
+    from rbcsph.io import write_json
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(path, {**provenance(), **data})
+    print(f"wrote {path}")
+    return path
+
+
+def free_fall_time(case_path: Path, overrides: dict) -> float:
+    """t_ff of a case after overrides, without building particles."""
+    from rbcsph.case import load_case
+    from rbcsph.fluids import build_fluid
+
+    case = load_case(case_path, [f"{k}={_toml_value(v)}" for k, v in overrides.items()])
+    return build_fluid(case).free_fall_time
+
+
+def physical_overrides(overrides: dict) -> dict:
+    """The overrides that change the physics (not run length, outputs or frames)."""
+    return {k: v for k, v in overrides.items() if not k.startswith(("run.", "output.", "render."))}
+
+
+def convection_run(name: str, case: Path, overrides: dict, duration_ff: float, root: Path,
+                   outputs: int = 10) -> CaseRun:
+    """A run of ``duration_ff`` free-fall times with a few outputs and no frames."""
+    t_ff = free_fall_time(case, physical_overrides(overrides))
+    overrides = {**overrides, "run.t_end": duration_ff * t_ff, "output.interval": duration_ff * t_ff / outputs,
+                 "render.every": 0}  # fmt: skip
+    return CaseRun(name, case, overrides, root / name)
+
+
+NUSSELT = ("nusselt_bottom", "nusselt_top", "nusselt_volume")
+
+
+def nusselt_statistics(run: CaseRun, window_ff: float, steady_tolerance: float = 0.01) -> dict:
+    """Time averages of the three Nusselt estimators over the last ``window_ff`` t_ff.
+
+    Steadiness: the window's first- and second-half means of each estimator
+    differ by less than ``steady_tolerance`` (relative).
+    """
+    summary = run.summary() or {}
+    row = {"run": run.name, "status": summary.get("status", "missing")}
+    if row["status"] != "completed":
+        return row
+    series = run.diagnostics()
+    t_ff = free_fall_time(run.case, physical_overrides(run.overrides))
+    time_ff = series["time"] / t_ff
+    end = time_ff[-1]
+    window = time_ff >= end - window_ff
+    half = time_ff >= end - 0.5 * window_ff
+    steady = True
+    for name in (*NUSSELT, "reynolds"):
+        values = series[name][window]
+        first, second = series[name][window & ~half].mean(), series[name][half].mean()
+        row[name] = float(values.mean())
+        row[f"{name}_std"] = float(values.std())
+        row[f"{name}_half_change"] = float(second / first - 1.0)
+        if name in NUSSELT:
+            steady &= abs(second / first - 1.0) < steady_tolerance
+    plates = 0.5 * (row["nusselt_bottom"] + row["nusselt_top"])
+    row["nusselt_plates"] = plates
+    row["estimator_spread"] = float(max(row[n] for n in NUSSELT) / min(row[n] for n in NUSSELT) - 1.0)
+    row["steady"] = bool(steady)
+    row["window_free_fall_times"] = [float(end - window_ff), float(end)]
+    for key in ("fluid_particles", "particles", "steps", "wall_seconds", "mach_max", "escaped_max"):
+        row[key] = summary.get(key)
+    row["particles_per_height"] = run.overrides.get("resolution.particles_per_height")
+    row["smoothing_ratio"] = run.overrides.get("resolution.smoothing_ratio", 1.7)
+    return row
+
+
+def nusselt_series_figure(case_runs: list[CaseRun], path: Path, title: str, reference: dict | None = None) -> None:
+    """Nu(t) of every run (plates mean solid, volume dotted), one colour per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    for k, run in enumerate(case_runs):
+        if (run.summary() or {}).get("status") != "completed":
+            continue
+        s = run.diagnostics()
+        t = s["time"] / free_fall_time(run.case, physical_overrides(run.overrides))
+        colour = f"C{k % 10}"
+        ax.plot(t, 0.5 * (s["nusselt_bottom"] + s["nusselt_top"]), color=colour, lw=1.2, label=run.name)
+        ax.plot(t, s["nusselt_volume"], color=colour, lw=0.8, ls=":")
+        if reference and run.name in reference:
+            ax.axhline(reference[run.name], color=colour, lw=0.8, ls="--")
+    ax.set_xlabel(r"$t / t_{ff}$")
+    ax.set_ylabel("Nu (plates: solid, volume: dotted, reference: dashed)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    print(f"wrote {path}")

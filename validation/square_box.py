@@ -1,0 +1,62 @@
+"""Study 4 of the validation: the square box with adiabatic side walls (issue 5).
+
+Gamma = 1, no-slip adiabatic side walls, rigid isothermal plates, Pr = 0.71,
+one roll from random noise. References (Ouertatani et al. 2008; a spectral
+recomputation agrees): Nu = 2.158 (Ra = 1e4), 3.910 (1e5), 6.31 (1e6).
+SmoothedParticles.jl's RBC example is this cell at Ra = 1e6 with 46k particles
+and a support of 6.5 dr; it reports no Nusselt number.
+
+    python validation/square_box.py [--quick] [--resolution 32]
+"""
+
+from __future__ import annotations
+
+import time
+
+import common
+import heat_transport
+
+CASE = common.CASES / "rbc_ra1e6_box.toml"
+REFERENCE = {1.0e4: 2.158, 1.0e5: 3.910, 1.0e6: 6.31}
+DURATION = {1.0e4: 60.0, 1.0e5: 60.0, 1.0e6: 40.0}
+WINDOW = 15.0
+
+
+def box_run(rayleigh, resolution, root, duration_ff):
+    overrides = {"fluid.rayleigh": rayleigh, "resolution.particles_per_height": resolution,
+                 "output.diagnostics_every": 20}  # fmt: skip
+    return common.convection_run(f"Ra{rayleigh:g}_N{resolution}", CASE, overrides, duration_ff, root / "square_box")
+
+
+def main(argv=None):
+    p = common.parser(__doc__.splitlines()[0])
+    p.add_argument("--resolution", type=int, default=24)
+    p.add_argument("--rayleigh", type=float, nargs="+", default=[1.0e4, 1.0e5])
+    args = p.parse_args(argv)
+    rayleighs = (1.0e4,) if args.quick else tuple(args.rayleigh)
+    resolution = 16 if args.quick else args.resolution
+    runs = [box_run(ra, resolution, args.runs, 30.0 if args.quick else DURATION[ra]) for ra in rayleighs]
+    started = time.perf_counter()
+    common.execute_all(runs, args.workers)
+    rows = []
+    for ra, run in zip(rayleighs, runs):
+        row = common.nusselt_statistics(run, 10.0 if args.quick else WINDOW)
+        row.update(rayleigh=ra, reference=REFERENCE[ra])
+        rows.append(row)
+    text = heat_transport.table(rows, lambda r: r["reference"])
+    print(text)
+    name = "square_box_quick.json" if args.quick else f"square_box_N{resolution}.json"
+    common.write_results(args.results / name, {
+        "study": "square_box", "quick": args.quick, "aspect_ratio": 1.0, "prandtl": 0.71, "runs": rows,
+        "table": text, "smoothedparticles_jl": {"particles": 46000, "support_over_dr": 6.5, "nusselt": None},
+        "study_wall_seconds": time.perf_counter() - started,
+    })  # fmt: skip
+    if not args.no_figures and not args.quick:
+        common.nusselt_series_figure(runs, common.FIGURES / f"validation_square_box_N{resolution}.png",
+                                     f"Square box, side walls, L/dr = {resolution}",
+                                     {r.name: REFERENCE[ra] for ra, r in zip(rayleighs, runs)})  # fmt: skip
+    return rows
+
+
+if __name__ == "__main__":
+    main()
