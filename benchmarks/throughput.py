@@ -2,8 +2,8 @@
 
 One step = kick-drift, cell-list rebuild with reordering, density summation and
 EOS, the fused rates pass (pressure force, viscosity, conduction) and kick, on
-a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 1.5 dr,
-isobaric linear-law fluid). Prints particle-steps per second and writes JSON.
+a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 1.7 dr,
+rbcsph's default smoothing ratio, isobaric linear-law fluid). Prints particle-steps per second and writes JSON.
 
     python benchmarks/throughput.py                 # the standard set, f64 and f32
     python benchmarks/throughput.py --quick         # a seconds-long smoke run
@@ -43,13 +43,13 @@ def lattice_cells(dim: int, count: int) -> tuple[int, ...]:
     return (2 * side, side, side)
 
 
-def measure(dim: int, count: int, steps: int, chunks: int) -> dict:
-    """Time the full step in this process (Taichi already initialised)."""
+def build_solver(dim: int, count: int, smoothing_ratio: float | None = None):
+    """The benchmark box (Taichi already initialised); ``smoothing_ratio`` None: rbcsph's default h/dr."""
     import numpy as np
-    import taichi as ti
 
     from rbcsph.boxes import periodic_box
     from rbcsph.eos import IsobaricEOS, LinearLaw
+    from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
     from rbcsph.integrator import TimeStepLimits
     from rbcsph.physics import PhysicsOptions
     from rbcsph.transport import ConstantTransport
@@ -60,12 +60,12 @@ def measure(dim: int, count: int, steps: int, chunks: int) -> dict:
         sound_speed=1.0,
     )
     transport = ConstantTransport(0.01, 0.01)
-    start = time.perf_counter()
-    solver = periodic_box(
+    return periodic_box(
         eos,
         transport,
         lattice_cells(dim, count),
         spacing=1.0,
+        smoothing_ratio=DEFAULT_SMOOTHING_RATIO if smoothing_ratio is None else smoothing_ratio,
         temperature=lambda x: 1.0 + 0.05 * np.sin(2 * np.pi * x[:, 0] / x[:, 0].max()),
         velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
         jitter_fraction=0.2,
@@ -73,6 +73,14 @@ def measure(dim: int, count: int, steps: int, chunks: int) -> dict:
         physics=PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05),
         time_step=TimeStepLimits(fixed_dt=0.05),
     )
+
+
+def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: float | None = None) -> dict:
+    """Time the full step in this process (Taichi already initialised)."""
+    import taichi as ti
+
+    start = time.perf_counter()
+    solver = build_solver(dim, count, smoothing_ratio)
     solver.step()
     ti.sync()
     first_step = time.perf_counter() - start
@@ -149,7 +157,7 @@ def main(argv=None) -> int:
                     )
     runs = list(best.values())
     report = {
-        "benchmark": "full rbcsph step, periodic box, jittered lattice, h = 1.5 dr",
+        "benchmark": "full rbcsph step, periodic box, jittered lattice, h = 1.7 dr",
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
         "load_average": os.getloadavg(),
         "runs": runs,
