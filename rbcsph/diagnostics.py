@@ -7,6 +7,8 @@ Nusselt numbers:
     Nu_bottom = Q_bottom L / (lambda dT A),   Q_bottom = -sum_plate T_w dS_w/dt,
     Nu_top    = Q_top L / (lambda dT A),      Q_top    = +sum_plate T_w dS_w/dt,
     Nu_volume = 1 + <v_z (T - <T>)> / (kappa dT / L),
+and the centre temperature (mean of the slab |z - L/2| < L/20), which in a
+non-Oberbeck-Boussinesq fluid departs from the plates' mean (T_hot + T_cold)/2,
 with lambda and kappa the fluid's at the mean temperature and A the plate area
 (per unit depth in 2-D). There is no normalisation by a measured static flux:
 conductivity errors of the discretisation show up in Nu.
@@ -33,6 +35,7 @@ COLUMNS = (
     "nusselt_bottom",
     "nusselt_top",
     "nusselt_volume",
+    "centre_temperature",
     "reynolds",
     "mach_max",
     "max_speed",
@@ -91,6 +94,10 @@ class CellDiagnostics:
         t_mean = np.sum(volume * t_fluid) / np.sum(volume)
         convective = np.sum(volume * velocity[:, -1] * (t_fluid - t_mean)) / np.sum(volume)
         scale = self.fluid.diffusivity * self.fluid.temperature_difference / self.geometry.height
+        # Mean T of the mid-height slab |z - L/2| < L/20 (non-Boussinesq centre shift).
+        z = p.get("position")[fluid, -1]
+        centre = np.abs(z - 0.5 * self.geometry.height) < 0.05 * self.geometry.height
+        centre_temperature = float(np.sum(volume[centre] * t_fluid[centre]) / np.sum(volume[centre])) if centre.any() else np.nan
         speed = np.sqrt(np.sum(velocity * velocity, axis=1))
         u_rms = np.sqrt(np.sum(volume * speed**2) / np.sum(volume))
         max_sound = float(np.max(p.get("sound_speed")[fluid]))
@@ -109,6 +116,7 @@ class CellDiagnostics:
             "nusselt_bottom": heat_from_bottom / self.conductive_heat_rate,
             "nusselt_top": heat_to_top / self.conductive_heat_rate,
             "nusselt_volume": 1.0 + convective / scale if scale > 0 else np.nan,
+            "centre_temperature": centre_temperature,
             "reynolds": u_rms * self.geometry.height / self.fluid.kinematic_viscosity,
             "mach_max": float(speed.max()) / max_sound,
             "max_speed": float(speed.max()),

@@ -42,7 +42,7 @@ def _git_commit() -> str | None:
 
     try:
         done = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                              text=True, timeout=10)  # fmt: skip
+                              text=True, timeout=10, check=False)  # fmt: skip
         return done.stdout.strip() or None if done.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         return None
@@ -444,12 +444,33 @@ class Simulation:
                 for name in ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds"):
                     values = series[name][window]
                     summary[f"{name}_mean"] = float(np.mean(values)) if values.size else None
+                if "centre_temperature" in series:
+                    summary["non_boussinesq"] = self._non_boussinesq(series, window, summary)
                 summary["escaped_max"] = int(np.max(series["escaped"]))
                 summary["mach_max"] = float(np.max(series["mach_max"]))
         summary["warnings"] = self.warnings(self.info())
         summary["git_commit"] = _git_commit()
         summary["case_resolved"] = case.to_dict()
         return summary
+
+    def _non_boussinesq(self, series, window, summary) -> dict:
+        """Centre temperature against the plates' mean and the thermal boundary
+        layers from the slope at the plates: delta_bottom = (T_hot - T_c) L / (Nu_b dT),
+        delta_top = (T_c - T_cold) L / (Nu_t dT) (both L / (2 Nu) in a Boussinesq fluid)."""
+        plates = self.case.plates
+        delta_t, height = plates.t_hot - plates.t_cold, self.geometry.height
+        values = series["centre_temperature"][window]
+        centre = float(np.mean(values)) if values.size else float("nan")
+        result = {"centre_temperature": centre, "plates_mean_temperature": 0.5 * (plates.t_hot + plates.t_cold),
+                  "centre_shift_over_dT": (centre - 0.5 * (plates.t_hot + plates.t_cold)) / delta_t if delta_t > 0 else None}  # fmt: skip
+        nu_b, nu_t = summary.get("nusselt_bottom_mean"), summary.get("nusselt_top_mean")
+        if delta_t > 0 and nu_b and nu_t and nu_b > 0 and nu_t > 0:
+            result["boundary_layer_bottom"] = (plates.t_hot - centre) * height / (nu_b * delta_t)
+            result["boundary_layer_top"] = (centre - plates.t_cold) * height / (nu_t * delta_t)
+        contrasts = getattr(self.fluid, "property_contrasts", None)
+        if callable(contrasts):
+            result["property_contrasts"] = contrasts(plates.t_hot, plates.t_cold)
+        return result
 
     # -- checkpoints ------------------------------------------------------------------------------------
     def save_checkpoint(self, path=None) -> Path:

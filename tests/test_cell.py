@@ -82,6 +82,19 @@ def test_conduction_nusselt_is_one(conduction_run):
     assert record["max_speed"] < 1e-3 * conduction_run.fluid.free_fall_velocity
 
 
+def test_conduction_centre_temperature_and_boundary_layers(conduction_run):
+    """Boussinesq conduction: centre at the plates' mean, both layers L / (2 Nu)."""
+    sim, record = conduction_run, conduction_run.record()
+    t_mean = 0.5 * (sim.case.plates.t_hot + sim.case.plates.t_cold)
+    assert abs(record["centre_temperature"] - t_mean) < 1e-3 * sim.fluid.temperature_difference
+    series = {"centre_temperature": np.array([record["centre_temperature"]])}
+    summary = {"nusselt_bottom_mean": record["nusselt_bottom"], "nusselt_top_mean": record["nusselt_top"]}
+    layers = sim._non_boussinesq(series, np.array([True]), summary)
+    for side in ("bottom", "top"):
+        expected = sim.geometry.height / (2.0 * summary[f"nusselt_{side}_mean"])
+        assert layers[f"boundary_layer_{side}"] == pytest.approx(expected, rel=2e-3)
+
+
 @pytest.mark.parametrize("barrier", ["none", "lennard_jones"])
 def test_energy_budget_closes(barrier):
     """Closed convecting box: E(t) - E(0) = heat given by the plates, within 1 %

@@ -83,7 +83,7 @@ def execute(run: CaseRun, threads: int = 1) -> dict:
     run.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     with (run.out / "log.txt").open("w") as log:
-        result = subprocess.run(run.command(threads), stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+        result = subprocess.run(run.command(threads), stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, check=False)
     summary = run.summary() or {}
     if result.returncode != 0:
         raise RuntimeError(f"{run.name}: rbcsph exited with {result.returncode} (see {run.out / 'log.txt'})")

@@ -14,9 +14,8 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-
 import common
+import numpy as np
 
 CASE = common.CASES / "conduction.toml"
 

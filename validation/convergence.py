@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 import common
 import heat_transport
+import numpy as np
 
 RAYLEIGH = 1.0e4
 REFERENCE = 2.652

@@ -4,7 +4,9 @@ A periodic layer one critical wavelength wide (2.0158 L, two rolls), rigid
 isothermal plates, Boussinesq fluid (alpha dT = 0.05, Pr = 0.71), seeded with the
 mode cos(k_c x) sin(pi z / L) of amplitude 1e-3 dT, k_c = 3.117 / L. For each
 Ra the growth rate of the kinetic energy is fitted over a window after the
-start-up transient, sigma = (d ln E_kin / dt) / 2, and compared with the linear
+start-up transient, sigma = d ln|a| / dt of the projection a of v_z on the mode
+(the temperature projection and (d ln E_kin / dt) / 2 are reported beside it),
+and compared with the linear
 theory of validation/linear_theory.py. A quadratic fit of sigma(Ra) gives Ra_c
 (sigma = 0); theory 1707.76.
 
@@ -15,10 +17,9 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 import common
 import linear_theory
+import numpy as np
 
 CASE = common.CASES / "onset.toml"
 ASPECT = 2.0158
@@ -26,7 +27,14 @@ PRANDTL = 0.71
 RAYLEIGH = (1200.0, 1500.0, 1800.0, 2000.0, 2300.0, 2600.0)
 RESOLUTIONS = (16, 24, 32)
 DURATION = 30.0  # t_ff per run
-FIT_START = 10.0  # t_ff: the acoustic start-up and the faster modes have decayed by then
+# Fit window [t_ff]. From 6 t_ff on the faster modes of linear theory (>= 1.0 / t_ff
+# here) have decayed by e^-6. After ~14 t_ff a second, slower component of the
+# opposite sign takes over in the decaying runs (the rate of ln|a| steepens
+# steadily, e.g. -0.030, -0.044, -0.062, -0.090 / t_ff in successive 4 t_ff at
+# Ra = 1500, L/dr = 16, against -0.044 in theory; it is linear in the amplitude
+# and absent without perturbation). Its rate is reported as sigma_late.
+FIT_START, FIT_END = 6.0, 14.0
+FRAMES = 60  # particle frames per run, for the mode projections
 
 
 def runs(rayleighs, resolutions, duration, root):
@@ -35,19 +43,42 @@ def runs(rayleighs, resolutions, duration, root):
         for ra in rayleighs:
             overrides = {"fluid.rayleigh": ra, "resolution.particles_per_height": n, "cell.aspect_ratio": ASPECT}
             t_ff = common.free_fall_time(CASE, overrides)
-            overrides |= {"run.t_end": duration * t_ff, "output.interval": duration * t_ff / 4,
-                          "output.diagnostics_every": 10, "render.every": 0}  # fmt: skip
+            overrides |= {"run.t_end": duration * t_ff, "output.interval": duration * t_ff / FRAMES,
+                          "output.diagnostics_every": 10, "output.checkpoint_every": FRAMES // 4,
+                          "render.every": 0}  # fmt: skip
             out.append(common.CaseRun(f"N{n}_Ra{ra:g}", CASE, overrides, root / "onset" / f"N{n}_Ra{ra:g}"))
     return out
 
 
-def growth_rate(time_ff, kinetic, start, end=None):
-    """sigma (1/t_ff) from a least-squares line through ln E_kin on [start, end]."""
+def growth_rate(time_ff, amplitude, start, end=None, power=1):
+    """sigma (1/t_ff) from a least-squares line through ln(amplitude) on [start, end];
+    power = 2 for an energy (it grows at 2 sigma)."""
     end = time_ff[-1] if end is None else end
-    window = (time_ff >= start) & (time_ff <= end) & (kinetic > 0)
-    slope, intercept = np.polyfit(time_ff[window], np.log(kinetic[window]), 1)
-    residual = np.log(kinetic[window]) - (slope * time_ff[window] + intercept)
-    return 0.5 * slope, float(np.sqrt(np.mean(residual**2)))
+    window = (time_ff >= start) & (time_ff <= end) & (amplitude > 0)
+    slope, intercept = np.polyfit(time_ff[window], np.log(amplitude[window]), 1)
+    residual = np.log(amplitude[window]) - (slope * time_ff[window] + intercept)
+    return slope / power, float(np.sqrt(np.mean(residual**2)))
+
+
+def mode_amplitudes(run, height, t_hot, t_cold):
+    """|sum v_z e^{i k x} sin(pi z / L)| and the same of T - T_conduction(z), per frame.
+
+    Projecting on the seeded roll (any horizontal phase) filters out the acoustic
+    and lattice noise that sets a floor under the kinetic energy of a decaying mode.
+    """
+    from rbcsph.output import read_frames
+
+    k = 3.117 / height
+    times, velocity_mode, temperature_mode = [], [], []
+    for frame in read_frames(run.out):
+        data = frame.load()
+        x, z = data["points"][:, 0], data["points"][:, 1]
+        shape = np.exp(1j * k * x) * np.sin(np.pi * np.clip(z, 0.0, height) / height)
+        conduction = t_hot - (t_hot - t_cold) * z / height
+        times.append(frame.time)
+        velocity_mode.append(abs(np.sum(data["velocity"][:, 1] * shape)) / len(x))
+        temperature_mode.append(abs(np.sum((data["temperature"] - conduction) * shape)) / len(x))
+    return np.array(times), np.array(velocity_mode), np.array(temperature_mode)
 
 
 def critical_rayleigh(rayleighs, sigmas):
@@ -66,13 +97,17 @@ def analyse(case_runs, duration):
             continue
         series = run.diagnostics()
         ra = run.overrides["fluid.rayleigh"]
-        t_ff = common.free_fall_time(CASE, {k: v for k, v in run.overrides.items() if not k.startswith(("run.", "output.", "render."))})
-        time_ff = series["time"] / t_ff
-        kinetic = series["kinetic_energy"]
-        sigma_ff, scatter = growth_rate(time_ff, kinetic, FIT_START)
-        half = FIT_START + 0.5 * (duration - FIT_START)
-        early, _ = growth_rate(time_ff, kinetic, FIT_START, half)
-        late, _ = growth_rate(time_ff, kinetic, half)
+        t_ff = common.free_fall_time(CASE, common.physical_overrides(run.overrides))
+        frame_time, velocity_mode, temperature_mode = mode_amplitudes(run, 0.01, 305.0, 295.0)
+        time_ff = frame_time / t_ff
+        end = min(FIT_END, duration)
+        sigma_ff, scatter = growth_rate(time_ff, velocity_mode, FIT_START, end)
+        sigma_temperature, _ = growth_rate(time_ff, temperature_mode, FIT_START, end)
+        sigma_kinetic, _ = growth_rate(series["time"] / t_ff, series["kinetic_energy"], FIT_START, end, power=2)
+        half = 0.5 * (FIT_START + end)
+        early, _ = growth_rate(time_ff, velocity_mode, FIT_START, half)
+        late, _ = growth_rate(time_ff, velocity_mode, half, end)
+        after, _ = growth_rate(time_ff, velocity_mode, end) if duration > end + 4.0 else (float("nan"), None)
         scale = np.sqrt(ra * PRANDTL)  # L^2 / kappa in t_ff
         theory = linear_theory.growth_rate(ra, 3.117, PRANDTL)
         rows.append({
@@ -84,6 +119,9 @@ def analyse(case_runs, duration):
             "sigma_diffusive": sigma_ff * scale,
             "sigma_diffusive_first_half": early * scale,
             "sigma_diffusive_second_half": late * scale,
+            "sigma_diffusive_temperature_mode": sigma_temperature * scale,
+            "sigma_diffusive_kinetic_energy": sigma_kinetic * scale,
+            "sigma_diffusive_late": after * scale,
             "log_fit_rms": scatter,
             "sigma_theory_diffusive": theory,
             "fluid_particles": summary.get("fluid_particles"),
@@ -145,7 +183,7 @@ def main(argv=None):
     common.write_results(args.results / name, {
         "study": "onset", "quick": args.quick, "theory_critical_rayleigh": linear_theory.critical_rayleigh(),
         "aspect_ratio": ASPECT, "prandtl": PRANDTL, "duration_free_fall_times": duration,
-        "fit_window_free_fall_times": [FIT_START, duration], "runs": rows, "critical": per_resolution,
+        "fit_window_free_fall_times": [FIT_START, FIT_END], "runs": rows, "critical": per_resolution,
         "study_wall_seconds": time.perf_counter() - started,
     })  # fmt: skip
     if not args.no_figures and not args.quick:

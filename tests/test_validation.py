@@ -1,0 +1,89 @@
+"""Reduced versions of the validation studies of issue 5 (validation/*.py --quick).
+
+Slow: each runs its cases through the CLI in fresh processes. Run them with
+``pytest -m slow tests/test_validation.py`` (about 10 minutes on 2 cores). The
+full studies and their numbers are in docs/validation.md.
+"""
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+VALIDATION = Path(__file__).resolve().parent.parent / "validation"
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def studies():
+    sys.path.insert(0, str(VALIDATION))
+    yield
+    sys.path.remove(str(VALIDATION))
+
+
+def _args(tmp_path):
+    return ["--quick", "--no-figures", "--runs", str(tmp_path / "runs"), "--results", str(tmp_path / "results")]
+
+
+def test_linear_theory_gives_the_classical_critical_rayleigh_number(studies):
+    import linear_theory
+
+    assert linear_theory.critical_rayleigh() == pytest.approx(1707.76, abs=0.01)
+    # exchange of stabilities: sigma is real and its zero does not depend on Pr
+    assert linear_theory.growth_rate(1707.76, prandtl=7.0) == pytest.approx(0.0, abs=1e-3)
+
+
+def test_conduction_below_onset(studies, tmp_path):
+    import conduction
+
+    row = conduction.main(_args(tmp_path))
+    # Target 1 %; at L/dr = 16 the lattice conductivity is 0.989 of the input.
+    assert row["nusselt_bottom"] == pytest.approx(1.0, abs=0.015)
+    assert row["nusselt_top"] == pytest.approx(1.0, abs=0.015)
+    assert row["profile_max_deviation_over_dT"] < 0.005
+    assert row["kinetic_energy_final"] < 1e-3 * row["kinetic_energy_max"]
+    assert row["escaped_max"] == 0
+
+
+def test_onset_growth_rates_bracket_the_critical_rayleigh_number(studies, tmp_path):
+    import onset
+
+    critical = onset.main(_args(tmp_path))
+    ra_c = critical["16"]["critical_rayleigh"]
+    assert math.isfinite(ra_c)
+    assert abs(ra_c / 1707.76 - 1.0) < 0.05  # reduced run: L/dr = 16, 20 t_ff, three Ra
+
+
+def test_periodic_heat_transport_at_ra_5000(studies, tmp_path):
+    import heat_transport
+
+    (row,) = heat_transport.main(_args(tmp_path))
+    assert row["escaped_max"] == 0 and row["mach_max"] < 0.1
+    # L/dr = 16 and 30 t_ff: convecting, within 10 % of the spectral 2.110
+    assert row["nusselt_plates"] == pytest.approx(2.110, rel=0.10)
+
+
+def test_square_box_at_ra_1e4(studies, tmp_path):
+    import square_box
+
+    (row,) = square_box.main(_args(tmp_path))
+    assert row["escaped_max"] == 0
+    assert row["nusselt_plates"] == pytest.approx(2.158, rel=0.10)
+
+
+def test_nusselt_error_falls_with_resolution(studies, tmp_path):
+    import convergence
+
+    rows, _ = convergence.main(_args(tmp_path))
+    coarse, fine = (abs(r["nusselt_plates"] - 2.652) for r in rows)
+    assert fine < coarse
+
+
+def test_thesis_plumes_case_runs(studies, tmp_path):
+    import thesis_plumes
+
+    row = thesis_plumes.main(_args(tmp_path))
+    assert row["status"] == "completed" and row["escaped_max"] == 0
+    assert row["nusselt_bottom"] > 1.0
