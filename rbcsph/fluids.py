@@ -5,19 +5,22 @@
     U_ff = sqrt(g alpha dT L),  t_ff = L / U_ff,  t_kappa = L^2 / kappa.
 
 alpha, c_p and rho are those of the fluid at the mean plate temperature on the
-reference isobar; for the linear law they are its parameters, for other EOS
-they are measured from the EOS itself by finite differences along the isobar.
+reference isobar; for the linear law they are its parameters, for helium they
+come from the CoolProp tables (rbcsph.helium), for other EOS they are measured
+from the EOS itself by finite differences along the isobar.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .eos import IsobaricEOS, LinearLaw, QuadraticFit, StiffenedGas
 from .transport import ConstantTransport
+
+CONTRAST_KEYS = ("density", "viscosity", "conductivity", "heat_capacity_p", "expansion")
 
 
 class FluidError(ValueError):
@@ -47,6 +50,8 @@ class FluidModel:
     height: float  # m
     sound_speed: float  # m/s, the (artificial or physical) c at the reference state
     background_pressure: float  # Pa
+    # {property: {"hot", "cold", "ratio"}} at the plates (see _property_contrasts)
+    property_contrasts: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def kinematic_viscosity(self) -> float:
@@ -96,6 +101,7 @@ class FluidModel:
             "background_pressure": self.background_pressure,
             "mean_temperature": self.mean_temperature,
             "temperature_difference": self.temperature_difference,
+            "property_contrasts": self.property_contrasts,
         }
 
 
@@ -131,7 +137,7 @@ def isobaric_state(eos, pressure: float, temperature: float) -> tuple[float, flo
 def isobaric_coefficients(eos, pressure: float, temperature: float) -> tuple[float, float, float]:
     """(rho, alpha, c_p) at (p, T) by central differences along the isobar."""
     step = 1e-4 * temperature
-    rho, s = isobaric_state(eos, pressure, temperature)
+    rho, _ = isobaric_state(eos, pressure, temperature)
     rho_hi, s_hi = isobaric_state(eos, pressure, temperature + step)
     rho_lo, s_lo = isobaric_state(eos, pressure, temperature - step)
     expansion = -(rho_hi - rho_lo) / (2 * step) / rho
@@ -153,6 +159,7 @@ def build_fluid(case) -> FluidModel:
     t_hot, t_cold = case.plates.t_hot, case.plates.t_cold
     t_mean, delta_t = 0.5 * (t_hot + t_cold), t_hot - t_cold
     height, gravity = case.cell.height, f.gravity
+    tables = None  # CoolProp tables (helium only)
     if f.eos == "linear":
         law, density, expansion, heat_capacity = _linear(case, t_mean, delta_t)
         _check_plates(case, law.temperature_range)
@@ -176,13 +183,24 @@ def build_fluid(case) -> FluidModel:
         _check_plates(case, eos.temperature_range)
         density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
         eos_factory = lambda c: eos
-    else:
-        raise FluidError("fluid.eos", "'helium' (CoolProp tables) is not available yet; use linear, stiffened_gas or quadratic_fit")
+    else:  # helium: CoolProp tables along the isobar p0 (physics.md §4.3)
+        tables = helium_tables(case)
+        law = tables.law()
+        _check_plates(case, law.temperature_range)
+        mean_state = tables.evaluate(t_mean)
+        density, expansion, heat_capacity = (float(mean_state[k]) for k in ("density", "expansion", "heat_capacity_p"))
+        eos_factory = lambda c: IsobaricEOS(law, pressure=f.pressure, sound_speed=c)
+        reference_pressure = f.pressure
     if not (expansion > 0 and heat_capacity > 0):
         raise FluidError("fluid.eos", f"alpha = {expansion:.3g} 1/K, c_p = {heat_capacity:.3g} J/(kg K) at the mean state: no buoyancy")
-    viscosity, conductivity = _transport_coefficients(case, density, expansion, heat_capacity, delta_t)
+    if f.eos == "helium" and f.viscosity is None:  # mu(T), lambda(T) from the same tables
+        transport = tables.transport()
+        viscosity, conductivity = (float(mean_state[k]) for k in ("viscosity", "conductivity"))
+    else:
+        viscosity, conductivity = _transport_coefficients(case, density, expansion, heat_capacity, delta_t)
+        transport = ConstantTransport(viscosity, conductivity)
     free_fall = math.sqrt(gravity * expansion * delta_t * height)
-    if f.eos == "linear":
+    if f.eos in ("linear", "helium"):  # isobaric EOS: an artificial sound speed
         if n.sound_speed is not None:
             sound_speed = n.sound_speed
         elif free_fall > 0:
@@ -205,7 +223,7 @@ def build_fluid(case) -> FluidModel:
         background = factor * density * velocity_scale**2
     return FluidModel(
         eos=eos,
-        transport=ConstantTransport(viscosity, conductivity),
+        transport=transport,
         reference_pressure=reference_pressure,
         mean_temperature=t_mean,
         temperature_difference=delta_t,
@@ -218,6 +236,7 @@ def build_fluid(case) -> FluidModel:
         height=height,
         sound_speed=sound_speed,
         background_pressure=background,
+        property_contrasts=_property_contrasts(case, eos, transport, reference_pressure, tables),
     )
 
 
@@ -241,3 +260,57 @@ def _transport_coefficients(case, density, expansion, heat_capacity, delta_t):
     nu = math.sqrt(f.prandtl * buoyancy / f.rayleigh)
     kappa = nu / f.prandtl
     return density * nu, density * heat_capacity * kappa
+
+
+def helium_tables(case):
+    """CoolProp tables of the case's isobar over [t_cold - margin, t_hot + margin]
+    (margin = fluid.helium.temperature_margin); FluidError naming the key otherwise."""
+    from .helium import FLUID, TableRangeError, check_isobar, isobar_tables
+
+    f, t_cold, t_hot = case.fluid, case.plates.t_cold, case.plates.t_hot
+    margin = f.helium.temperature_margin
+    keys = {"low": "plates.t_cold", "high": "plates.t_hot", "pressure": "fluid.pressure"}
+    try:  # the plates themselves first: their key is the one to fix
+        check_isobar(FLUID, f.pressure, t_cold, t_hot)
+    except TableRangeError as error:
+        raise FluidError(keys.get(error.side, "fluid.eos"), str(error)) from None
+    low, high = t_cold - margin, t_hot + margin
+    try:
+        return isobar_tables(f.pressure, (low, high), fluid=FLUID)
+    except TableRangeError as error:
+        if error.side in ("low", "high"):  # only the margin reaches past the limit
+            room = t_cold - error.limit if error.side == "low" else error.limit - t_hot
+            raise FluidError("fluid.helium.temperature_margin",
+                             f"{margin:g} K reaches past the limit, must be below {room:.6g} K here: {error}") from None
+        raise FluidError(keys.get(error.side, "fluid.helium.temperature_margin"), str(error)) from None
+
+
+def _property_contrasts(case, eos, transport, pressure, tables) -> dict:
+    """rho, mu, lambda, c_p, alpha at T_hot and T_cold on the isobar, and their ratio hot/cold.
+
+    rho, alpha, c_p from the CoolProp tables for helium (which add the physical sound
+    speed), else from the EOS (rho by inversion, alpha and c_p by differences: None where
+    those leave the EOS's range); mu, lambda from the transport model the run uses.
+    """
+    t_hot, t_cold = case.plates.t_hot, case.plates.t_cold
+    if tables is not None:
+        values = tables.evaluate(np.array([t_hot, t_cold]))
+        values["physical_sound_speed"] = values.pop("sound_speed")
+        values = {k: values[k] for k in (*CONTRAST_KEYS, "physical_sound_speed")}
+    else:
+        values = {k: [None, None] for k in CONTRAST_KEYS}
+        for side, temperature in enumerate((t_hot, t_cold)):
+            try:
+                values["density"][side] = isobaric_state(eos, pressure, temperature)[0]
+                _, values["expansion"][side], values["heat_capacity_p"][side] = isobaric_coefficients(
+                    eos, pressure, temperature)
+            except ValueError:  # a difference step outside the EOS's range
+                pass
+    # mu, lambda as the run uses them (constants where the case overrides the tables)
+    values["viscosity"], values["conductivity"] = transport.evaluate(np.array([t_hot, t_cold]))
+    contrasts = {}
+    for k, (hot, cold) in values.items():
+        hot, cold = (None if v is None else float(v) for v in (hot, cold))
+        ratio = hot / cold if hot is not None and cold else None
+        contrasts[k] = {"hot": hot, "cold": cold, "ratio": ratio}
+    return contrasts

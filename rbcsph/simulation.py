@@ -419,6 +419,7 @@ class Simulation:
             "case": case.name,
             "rayleigh": info["rayleigh"],
             "prandtl": info["prandtl"],
+            "property_contrasts": info["property_contrasts"],  # rho, mu, lambda, c_p: hot vs cold plate
             "aspect_ratio": case.cell.aspect_ratio,
             "dim": case.dim,
             "particles": n,

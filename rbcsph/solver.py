@@ -117,9 +117,11 @@ class Solver:
                     raise ValueError(f"wall particles need '{name}'")
                 values[walls] = np.broadcast_to(np.asarray(particles[name], dtype=np.float64), (count,))[walls]
             p.set(name, values)
-        mu_wall, lambda_wall = self.transport.evaluate(np.where(walls, p.get("temperature"), 1.0))
-        p.set("viscosity", np.where(walls, mu_wall, 0.0))
-        p.set("conductivity", np.where(kind == ADIABATIC_WALL, 0.0, np.where(walls, lambda_wall, 0.0)))
+        # walls only: a tabulated transport refuses temperatures outside its table
+        mu_wall, lambda_wall = np.zeros(count), np.zeros(count)
+        mu_wall[walls], lambda_wall[walls] = self.transport.evaluate(p.get("temperature")[walls])
+        p.set("viscosity", mu_wall)
+        p.set("conductivity", np.where(kind == ADIABATIC_WALL, 0.0, lambda_wall))
         p.set("entropy", np.zeros(count))
         self.cells.build(p)
         if "entropy" in particles:
