@@ -9,6 +9,7 @@ filled in by :func:`_resolve`, so that a loaded ``Case`` holds no "auto" gaps:
 * ``cell.depth_ratio`` (3-D): ``cell.aspect_ratio``;
 * ``fluid.quadratic_fit`` / ``fluid.helium``: the default table for that EOS;
   ``fluid.quadratic_fit.preset``: ``"thesis_helium"`` without a coefficients file;
+  ``fluid.quadratic_fit.coefficients_file``: made absolute, relative to the case file;
 * ``output.interval``: ``run.t_end / 20``;
 * ``output.directory``: ``{name}`` replaced by the case name.
 
@@ -44,6 +45,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import os
 import tomllib
 import typing
 from pathlib import Path
@@ -135,7 +137,9 @@ class StiffenedGas(_Section):
 
 class QuadraticFit(_Section):
     preset: Literal["thesis_helium"] | None = _f(None, "Built-in coefficients; default thesis_helium.")
-    coefficients_file: str | None = _f(None, "TOML file of fit coefficients (instead of preset).", min_length=1)
+    coefficients_file: str | None = _f(
+        None, "Fit file of `rbcsph fit-eos --save` (any order; instead of preset), relative to the case file.",
+        min_length=1)
 
     @model_validator(mode="after")
     def _one(self):
@@ -351,12 +355,12 @@ def case_from_dict(data: dict, source: str = "<dict>", overrides: typing.Sequenc
         _apply_override(data, text, source)
     data.setdefault("name", "case" if source.startswith("<") else Path(source).stem)
     try:
-        return _resolve(Case.model_validate(data))
+        return _resolve(Case.model_validate(data), source)
     except ValidationError as exc:
         raise _case_error(exc, source, overrides) from None
 
 
-def _resolve(case: Case) -> Case:
+def _resolve(case: Case, source: str = "<dict>") -> Case:
     """Fill the derived defaults (module docstring) and re-validate them."""
     d = case.to_dict()
     if case.dim == 3:
@@ -366,6 +370,11 @@ def _resolve(case: Case) -> Case:
         fluid.setdefault(case.fluid.eos, {})
     if case.fluid.eos == "quadratic_fit" and "coefficients_file" not in fluid["quadratic_fit"]:
         fluid["quadratic_fit"].setdefault("preset", "thesis_helium")
+    elif case.fluid.eos == "quadratic_fit" and not source.startswith("<"):
+        # relative to the case file, made absolute so that case.resolved.toml (written
+        # elsewhere, read back by --resume) still names the same file
+        file = Path(fluid["quadratic_fit"]["coefficients_file"]).expanduser()
+        fluid["quadratic_fit"]["coefficients_file"] = os.path.abspath(Path(source).parent / file)
     d["output"].setdefault("interval", case.run.t_end / 20)
     d["output"]["directory"] = case.output.directory.replace("{name}", case.name)
     return Case.model_validate(d)

@@ -5,6 +5,9 @@
     python -m rbcsph info CASE.toml [--json]
     python -m rbcsph render OUT_DIR [--field both] [--every K] [--size WxH] [--movie FILE]
     python -m rbcsph plot OUT_DIR
+    python -m rbcsph fit-eos [--fluid Helium] [--temperature 5.0] [--pressure 1e5] [--order 2|3]
+                             [--samples 100] [--window-temperature 0.01] [--window-pressure 0.05]
+                             [--seed S] [--save FILE.toml] [--json]
 
 Exit codes: 0 success, 1 failed run, 2 user error (one ``rbcsph: error:``
 line, no traceback), 130 / 143 interrupted by SIGINT / SIGTERM (a checkpoint
@@ -33,7 +36,7 @@ from .case import CaseError, load_case
 
 log = logging.getLogger("rbcsph")
 
-COMMANDS = ("run", "info", "render", "plot")
+COMMANDS = ("run", "info", "render", "plot", "fit-eos")
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -64,7 +67,7 @@ def _positive(text: str) -> int:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rbcsph", description="Rayleigh-Benard convection with entropic SPH.")
     parser.add_argument("--version", action="version", version=f"rbcsph {__version__}")
-    commands = parser.add_subparsers(dest="command", metavar="{run,info,render,plot}")
+    commands = parser.add_subparsers(dest="command", metavar="{run,info,render,plot,fit-eos}")
     engine = argparse.ArgumentParser(add_help=False)
     engine.add_argument("--threads", type=_positive, metavar="N", help="CPU threads (default: Taichi's choice)")
     engine.add_argument("--arch", choices=("cpu", "cuda", "vulkan"), default="cpu")
@@ -92,6 +95,19 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--movie", metavar="FILE")
     plot = commands.add_parser("plot", help="plot the diagnostics of a run")
     plot.add_argument("out_dir")
+    fit = commands.add_parser("fit-eos", help="fit e(rho, s) to CoolProp states (thesis Tables 3.2, 3.3)")
+    fit.add_argument("--fluid", default="Helium", help="CoolProp fluid name (default Helium)")
+    fit.add_argument("--temperature", type=float, default=5.0, metavar="K", help="reference T (default 5 K)")
+    fit.add_argument("--pressure", type=float, default=1e5, metavar="PA", help="reference p (default 1e5 Pa)")
+    fit.add_argument("--order", type=int, default=2, metavar="N", help="polynomial order: 2 (thesis), 3, up to 5")
+    fit.add_argument("--samples", type=int, default=100, metavar="N", help="fit states (default 100)")
+    fit.add_argument("--window-temperature", type=float, default=0.01, metavar="F",
+                     help="relative half-width of the T window (default 0.01: T +- 1 %%)")
+    fit.add_argument("--window-pressure", type=float, default=0.05, metavar="F",
+                     help="relative half-width of the p window (default 0.05: p +- 5 %%)")
+    fit.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
+    fit.add_argument("--save", metavar="FILE.toml", help="write the fit as a case coefficient file")
+    fit.add_argument("--json", action="store_true", help="print JSON instead of tables")
     return parser
 
 
@@ -343,6 +359,29 @@ def _info(args) -> int:
     return 0
 
 
+def _fit_eos(args) -> int:
+    from . import fit_eos
+
+    try:
+        result = fit_eos.fit_eos(args.fluid, args.temperature, args.pressure, args.order, args.samples,
+                                 args.window_temperature, args.window_pressure, args.seed)
+    except ValueError as exc:  # bad arguments, window across saturation, unknown fluid
+        raise UserError(str(exc)) from None
+    if args.save:
+        try:
+            fit_eos.save_fit_file(result, args.save)
+        except OSError as exc:
+            raise UserError(f"{args.save}: cannot write: {exc.strerror or exc}") from None
+        result["saved"] = str(args.save)
+    if args.json:
+        print(json.dumps(_plain(result), indent=2, allow_nan=False))
+    else:
+        print(fit_eos.format_fit(result))
+        if args.save:
+            print(f"\nwrote {args.save}")
+    return 0
+
+
 def _delegate(args, module: str, function: str, **kwargs) -> int:
     """Call the renderer or plotter, imported only now (it needs matplotlib and co)."""
     import importlib
@@ -388,6 +427,8 @@ def main(argv=None) -> int:
             return _run(args, resume=args.command == "resume")
         if args.command == "info":
             return _info(args)
+        if args.command == "fit-eos":
+            return _fit_eos(args)
         if args.command == "render":
             fields = ("temperature", "velocity") if args.field == "both" else (args.field,)
             return _delegate(args, "movies", "render_run", fields=fields, every=args.every, size=args.size,

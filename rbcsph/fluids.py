@@ -176,9 +176,10 @@ def build_fluid(case) -> FluidModel:
         density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
         eos_factory = lambda c: eos
     elif f.eos == "quadratic_fit":
-        if f.quadratic_fit.coefficients_file is not None:
-            raise FluidError("fluid.quadratic_fit.coefficients_file", "fitted coefficient files arrive with the helium issue")
-        eos = QuadraticFit.thesis_helium()
+        if f.quadratic_fit.coefficients_file is not None:  # from `rbcsph fit-eos --save` (any order)
+            eos = _fit_from_file(f.quadratic_fit.coefficients_file)
+        else:
+            eos = QuadraticFit.thesis_helium()
         reference_pressure = eos.reference_pressure
         _check_plates(case, eos.temperature_range)
         density, expansion, heat_capacity = isobaric_coefficients(eos, reference_pressure, t_mean)
@@ -283,6 +284,25 @@ def helium_tables(case):
             raise FluidError("fluid.helium.temperature_margin",
                              f"{margin:g} K reaches past the limit, must be below {room:.6g} K here: {error}") from None
         raise FluidError(keys.get(error.side, "fluid.helium.temperature_margin"), str(error)) from None
+
+
+def _fit_from_file(path):
+    """PolynomialFit from a coefficient file of `rbcsph fit-eos --save` (errors name file and key)."""
+    from .fit_eos import FitFileError, load_fit_file
+
+    key = "fluid.quadratic_fit.coefficients_file"
+    try:
+        spec = load_fit_file(path)
+    except FitFileError as error:
+        raise FluidError(key, str(error)) from None
+    from .eos import PolynomialFit
+
+    try:
+        return PolynomialFit(spec["coefficients"], order=spec["order"], reference_density=spec["reference_density"],
+                             reference_entropy=spec["reference_entropy"],
+                             temperature_range=spec["temperature_range"], density_range=spec["density_range"])
+    except ValueError as error:
+        raise FluidError(key, f"{path}: {error}") from None
 
 
 def _property_contrasts(case, eos, transport, pressure, tables) -> dict:
