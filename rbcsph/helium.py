@@ -5,13 +5,16 @@ never inside a time step. Two uniform grids with the same node count:
 
 * in specific entropy s, for :class:`rbcsph.eos.TableLaw` (the isobar law of the
   isobaric EOS, physics.md §4.3): node temperatures T_j = T(s_j, p0) by Newton on
-  CoolProp's own s(T, p0) (CoolProp's PS flash is noisy at ~5e-9 relative, which the
-  slope-based c_p = T / (dT/ds) would amplify ~1e3-fold), with rho, c_p and the exact
+  CoolProp's own s(T, p0) (CoolProp's PS flash returns T with errors up to ~1e-9 relative,
+  which the slope-based c_p = T / (dT/ds) would amplify ~1e3-fold), with rho, c_p and the exact
   slopes dT/ds = T/c_p, d rho/ds = -rho alpha T / c_p. The law's enthalpy is the exact
   integral of its T(s) from CoolProp's h at the first node, so dh/ds = T holds to
   round-off (thermodynamic consistency) and h matches CoolProp's h;
 * in temperature T, for :class:`rbcsph.transport.TabulatedTransport` (mu, lambda) and
   for diagnostics (:meth:`IsobarTables.evaluate`: rho, c_p, s, h, mu, lambda, alpha, c).
+
+Every CoolProp state has its density polished by Newton on p(rho, T) = p0 (see
+:func:`_update`), so node data are smooth to round-off even near the critical point.
 
 Accuracy is measured, not assumed: at build time CoolProp is also evaluated at two
 points per cell (mid-cell, where a cubic Hermite's value error peaks, and t = 0.2113,

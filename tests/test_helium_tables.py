@@ -281,3 +281,25 @@ def test_helium_fluid_errors_name_the_key():
     with pytest.raises(FluidError) as info:
         build_fluid(helium_case(pressure=2e5))  # T_sat(2e5 Pa) = 5.02 K between the plates
     assert info.value.key == "plates.t_cold"
+
+
+def test_tabulated_transport_reaches_the_solver():
+    """Per-particle mu, lambda in the solver are CoolProp's at each particle's T (walls too)."""
+    from rbcsph.particles import FLUID
+    from rbcsph.simulation import Simulation
+
+    case = case_from_dict({**HELIUM_CASE, "cell": {"height": 0.01, "aspect_ratio": 1.0, "sides": "periodic"},
+                           "initial": {"settle_time": 0.0}})
+    sim = Simulation(case, write=False)
+    p = sim.solver.particles
+    temperature, fluid = p.get("temperature"), p.get("kind") == FLUID
+    mu, conductivity = p.get("viscosity"), p.get("conductivity")
+    walls = ~fluid & (conductivity > 0)  # the plates
+    assert np.ptp(temperature[fluid]) > 0.8 * (case.plates.t_hot - case.plates.t_cold)  # a conduction profile
+    for where in (fluid, walls):
+        picked = np.flatnonzero(where)[:: max(1, where.sum() // 12)]
+        t = temperature[picked]
+        np.testing.assert_allclose(mu[picked], coolprop("viscosity", t, P0), rtol=AGREEMENT)
+        np.testing.assert_allclose(conductivity[picked], coolprop("conductivity", t, P0), rtol=AGREEMENT)
+    sim.solver.step()  # and it steps
+    assert np.all(np.isfinite(p.get("velocity")))
