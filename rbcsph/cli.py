@@ -351,6 +351,11 @@ def _info(args) -> int:
         ("steps", f"{info['steps']} (t_end = {case.run.t_end:g} s)"),
         ("estimated wall time", _duration(info["estimated_wall_seconds"])),
     ]
+    ratios = [(label, info["property_contrasts"].get(key, {}).get("ratio")) for label, key in
+              (("rho", "density"), ("mu", "viscosity"), ("lambda", "conductivity"), ("c_p", "heat_capacity_p"))]
+    if any(value is not None for _, value in ratios):  # non-Boussinesq property contrasts
+        rows.append(("hot/cold plate ratios", ", ".join(f"{label} {value:.4g}" for label, value in ratios
+                                                        if value is not None)))
     width = max(len(label) for label, _ in rows)
     for label, value in rows:
         print(f"{label:<{width}}  {value}")

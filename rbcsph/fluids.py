@@ -270,6 +270,8 @@ def helium_tables(case):
 
     f, t_cold, t_hot = case.fluid, case.plates.t_cold, case.plates.t_hot
     margin = f.helium.temperature_margin
+    if not margin > 0:  # the plates must lie inside the table, and particle T overshoots them a little
+        raise FluidError("fluid.helium.temperature_margin", f"must be > 0 K for the CoolProp tables (got {margin:g})")
     keys = {"low": "plates.t_cold", "high": "plates.t_hot", "pressure": "fluid.pressure"}
     try:  # the plates themselves first: their key is the one to fix
         check_isobar(FLUID, f.pressure, t_cold, t_hot)

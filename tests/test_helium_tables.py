@@ -281,6 +281,9 @@ def test_helium_fluid_errors_name_the_key():
     with pytest.raises(FluidError) as info:
         build_fluid(helium_case(pressure=2e5))  # T_sat(2e5 Pa) = 5.02 K between the plates
     assert info.value.key == "plates.t_cold"
+    with pytest.raises(FluidError, match="must be > 0 K") as info:
+        build_fluid(helium_case(helium={"temperature_margin": 0.0}))
+    assert info.value.key == "fluid.helium.temperature_margin"
 
 
 def test_tabulated_transport_reaches_the_solver():
