@@ -7,6 +7,7 @@ Nusselt numbers:
     Nu_bottom = Q_bottom L / (lambda dT A),   Q_bottom = -sum_plate T_w dS_w/dt,
     Nu_top    = Q_top L / (lambda dT A),      Q_top    = +sum_plate T_w dS_w/dt,
     Nu_volume = 1 + <v_z (T - <T>)> / (kappa dT / L),
+the smallest particle distance over dr (pairing, clumping),
 and the centre temperature (mean of the slab |z - L/2| < L/20), which in a
 non-Oberbeck-Boussinesq fluid departs from the plates' mean (T_hot + T_cold)/2,
 with lambda and kappa the fluid's at the mean temperature and A the plate area
@@ -39,6 +40,7 @@ COLUMNS = (
     "reynolds",
     "mach_max",
     "max_speed",
+    "min_pair_distance",
     "escaped",
 )
 
@@ -120,6 +122,7 @@ class CellDiagnostics:
             "reynolds": u_rms * self.geometry.height / self.fluid.kinematic_viscosity,
             "mach_max": float(speed.max()) / max_sound,
             "max_speed": float(speed.max()),
+            "min_pair_distance": s.physics.closest_pair_distance() / self.geometry.spacing,
             "escaped": int(np.count_nonzero(self.escaped(p.get("position"), kind))),
         }
 

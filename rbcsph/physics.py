@@ -329,6 +329,29 @@ class Physics:
             self.update_heat_flux()
         self.update_rates()
 
+    # -- particle order (clumping diagnostic) ----------------------------------------------
+    @ti.func
+    def closest_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        if r2 > 0.0:
+            acc[0] = ti.min(acc[0], r2)
+
+    @ti.kernel
+    def _closest_pair_distance(self) -> float:
+        p = self.particles
+        closest = 1e300
+        for i in range(p.count):
+            if p.kind[i] == FLUID:
+                acc = ti.Vector([1e300])
+                self.cells.for_each_neighbour(i, p.position, self.closest_pair, acc)
+                ti.atomic_min(closest, acc[0])  # exact and order independent
+        return ti.sqrt(closest)
+
+    def closest_pair_distance(self) -> float:
+        """Smallest distance [m] from a fluid particle to any other particle within
+        the kernel support (inf if none); particles in cell order. Pairing
+        (tensile instability) shows as values far below the spacing."""
+        return float(self._closest_pair_distance())
+
     # -- energy bookkeeping -------------------------------------------------------------
     @ti.func
     def wall_potential_pair(self, i, j, r_ij, r2, acc: ti.template()):

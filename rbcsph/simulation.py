@@ -448,6 +448,8 @@ class Simulation:
                 if "centre_temperature" in series:
                     summary["non_boussinesq"] = self._non_boussinesq(series, window, summary)
                 summary["escaped_max"] = int(np.max(series["escaped"]))
+                if "min_pair_distance" in series:
+                    summary["min_pair_distance_over_dr"] = float(np.min(series["min_pair_distance"]))
                 summary["mach_max"] = float(np.max(series["mach_max"]))
         summary["warnings"] = self.warnings(self.info())
         summary["git_commit"] = _git_commit()
@@ -468,9 +470,7 @@ class Simulation:
         if delta_t > 0 and nu_b and nu_t and nu_b > 0 and nu_t > 0:
             result["boundary_layer_bottom"] = (plates.t_hot - centre) * height / (nu_b * delta_t)
             result["boundary_layer_top"] = (centre - plates.t_cold) * height / (nu_t * delta_t)
-        contrasts = getattr(self.fluid, "property_contrasts", None)
-        if callable(contrasts):
-            result["property_contrasts"] = contrasts(plates.t_hot, plates.t_cold)
+        result["property_contrasts"] = self.fluid.property_contrasts  # rho, mu, lambda, c_p: hot vs cold
         return result
 
     # -- checkpoints ------------------------------------------------------------------------------------

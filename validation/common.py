@@ -140,6 +140,10 @@ def free_fall_time(case_path: Path, overrides: dict) -> float:
     """t_ff of a case after overrides, without building particles."""
     from rbcsph.case import load_case
     from rbcsph.fluids import build_fluid
+    from rbcsph.runtime import current_settings, init_taichi
+
+    if current_settings() is None:  # EOS set-up (e.g. the stiffened gas) runs kernels
+        init_taichi("cpu", "f64", threads=1)
 
     case = load_case(case_path, [f"{k}={_toml_value(v)}" for k, v in overrides.items()])
     return build_fluid(case).free_fall_time
