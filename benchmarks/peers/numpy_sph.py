@@ -247,11 +247,12 @@ def measure(cells, smoothing_ratio: float, steps: int, chunks: int) -> dict:
     sph = periodic_box(cells, smoothing_ratio=smoothing_ratio)
     sph.step()
     setup = time.perf_counter() - start
-    timings = []
+    timings, cpu = [], []
     for _ in range(chunks):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sph.run(steps)
         timings.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     best = min(timings)
     return {
         "particles": sph.n,
@@ -261,6 +262,10 @@ def measure(cells, smoothing_ratio: float, steps: int, chunks: int) -> dict:
         "steps_per_chunk": steps,
         "chunks": chunks,
         "chunk_seconds": timings,
+        "chunk_cpu_seconds": cpu,
+        "cpu_seconds_per_step": min(cpu) / steps,
+        "particle_steps_per_cpu_second": sph.n * steps / min(cpu),
+        "cpu_over_wall_best_chunk": cpu[timings.index(best)] / best,
         "seconds_per_step": best / steps,
         "particle_steps_per_second": sph.n * steps / best,
         "setup_and_first_step_seconds": setup,
