@@ -211,7 +211,8 @@ class Numerics(_Section):
         None, "Background pressure / (rho0 U_ff^2); default 0: a background pressure makes the particle fluid elastic (see rbcsph.fluids).", ge=0, le=1000)
     conduction: Literal["pairwise", "two_step"] = _f("pairwise", "Heat-conduction discretisation.")
     viscosity: bool = _f(True, "Physical viscosity on/off.")
-    artificial_pressure: float = _f(0.0, "Monaghan tensile-instability epsilon; 0 = off.", ge=0, le=1)
+    artificial_pressure: float = _f(
+        0.2, "Monaghan tensile-instability epsilon (acts only where P < 0; docs/validation.md); 0 = off.", ge=0, le=1)
     artificial_pressure_exponent: int = _f(4, "Monaghan exponent n.", ge=1, le=8)
     lennard_jones: bool = _f(False, "Lennard-Jones wall repulsion on/off.")
     lennard_jones_strength: float = _f(0.0, "Lennard-Jones strength D; 0 = automatic.", "m^2/s^2", ge=0)

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"
 RESULTS = Path(__file__).resolve().parent / "results"
 FIGURES = ROOT / "docs" / "figures"
-RUNS = ROOT / "runs" / "validation"
+RUNS = ROOT / "runs" / "validation"  # one folder per parameter set: see --runs
 
 
 @dataclasses.dataclass

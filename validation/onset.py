@@ -159,9 +159,11 @@ def figure(rows, path, resolutions):
 
 
 def main(argv=None):
-    args = common.parser(__doc__.splitlines()[0]).parse_args(argv)
+    p = common.parser(__doc__.splitlines()[0])
+    p.add_argument("--resolutions", type=int, nargs="+", default=list(RESOLUTIONS), help="particles per height")
+    args = p.parse_args(argv)
     rayleighs = (1500.0, 2000.0, 2600.0) if args.quick else RAYLEIGH
-    resolutions = (16,) if args.quick else RESOLUTIONS
+    resolutions = (16,) if args.quick else tuple(args.resolutions)
     duration = 20.0 if args.quick else DURATION
     case_runs = runs(rayleighs, resolutions, duration, args.runs)
     started = time.perf_counter()
