@@ -48,6 +48,11 @@ def _git_commit() -> str | None:
         return None
 
 
+#: Smallest pair distance over dr below which a run is reported as clumped: two
+#: particles that close have lost the kernel's repulsion (W'(0) = 0) and may stick.
+CLUMPING_LIMIT = 0.1
+
+
 class Simulation:
     """One convection run.
 
@@ -452,6 +457,12 @@ class Simulation:
                     summary["min_pair_distance_over_dr"] = float(np.min(series["min_pair_distance"]))
                 summary["mach_max"] = float(np.max(series["mach_max"]))
         summary["warnings"] = self.warnings(self.info())
+        closest = summary.get("min_pair_distance_over_dr")
+        if closest is not None and closest < CLUMPING_LIMIT:
+            summary["warnings"].append(
+                f"particles clumped: the smallest pair distance reached {closest:.2g} dr (< {CLUMPING_LIMIT} dr; "
+                f"tensile instability where the pressure is negative): raise numerics.artificial_pressure or "
+                f"numerics.background_pressure_factor, or the resolution")  # fmt: skip
         summary["git_commit"] = _git_commit()
         summary["case_resolved"] = case.to_dict()
         return summary

@@ -111,8 +111,9 @@ def parser(description: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=description)
     p.add_argument("--workers", type=int, default=2, help="cases run at the same time (one thread each)")
     p.add_argument("--quick", action="store_true", help="the reduced version the slow test runs")
-    p.add_argument("--runs", type=Path, default=RUNS, help="where the case outputs go")
-    p.add_argument("--results", type=Path, default=RESULTS, help="where the study JSON goes")
+    # resolved here: the CLI runs with the repository root as its working directory
+    p.add_argument("--runs", type=lambda s: Path(s).resolve(), default=RUNS, help="where the case outputs go")
+    p.add_argument("--results", type=lambda s: Path(s).resolve(), default=RESULTS, help="where the study JSON goes")
     p.add_argument("--no-figures", action="store_true")
     return p
 

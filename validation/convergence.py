@@ -25,9 +25,11 @@ SMOOTHING = (1.5, 2.0)
 
 
 def main(argv=None):
-    args = common.parser(__doc__.splitlines()[0]).parse_args(argv)
+    p = common.parser(__doc__.splitlines()[0])
+    p.add_argument("--smoothing", type=float, nargs="*", default=list(SMOOTHING), help="h/dr values tried at L/dr = 24")
+    args = p.parse_args(argv)
     resolutions = (12, 16) if args.quick else RESOLUTIONS
-    smoothing = () if args.quick else SMOOTHING
+    smoothing = () if args.quick else tuple(args.smoothing)
     length = 30.0 if args.quick else None
     runs = [heat_transport.periodic_run(RAYLEIGH, n, args.runs, duration_ff=length) for n in resolutions]
     runs += [heat_transport.periodic_run(RAYLEIGH, 24, args.runs, ratio, duration_ff=length) for ratio in smoothing]
