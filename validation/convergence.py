@@ -28,16 +28,16 @@ def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--smoothing", type=float, nargs="*", default=list(SMOOTHING), help="h/dr values tried at L/dr = 24")
     args = p.parse_args(argv)
-    resolutions = (12, 16) if args.quick else RESOLUTIONS
+    resolutions = (16, 24) if args.quick else RESOLUTIONS
     smoothing = () if args.quick else tuple(args.smoothing)
-    length = 30.0 if args.quick else None
+    length = None  # the study's own run length: the quick version shares its first two runs
     runs = [heat_transport.periodic_run(RAYLEIGH, n, args.runs, duration_ff=length) for n in resolutions]
     runs += [heat_transport.periodic_run(RAYLEIGH, 24, args.runs, ratio, duration_ff=length) for ratio in smoothing]
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = []
     for run in runs:
-        row = common.nusselt_statistics(run, 10.0 if args.quick else heat_transport.WINDOW)
+        row = common.nusselt_statistics(run, heat_transport.WINDOW)
         row.update(rayleigh=RAYLEIGH, reference=REFERENCE)
         rows.append(row)
     done = [r for r in rows if r["status"] == "completed" and r["smoothing_ratio"] == 1.7]

@@ -35,7 +35,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     rayleighs = (1.0e4,) if args.quick else tuple(args.rayleigh)
     resolution = 16 if args.quick else args.resolution
-    runs = [box_run(ra, resolution, args.runs, 30.0 if args.quick else DURATION[ra]) for ra in rayleighs]
+    runs = [box_run(ra, resolution, args.runs, 60.0 if args.quick else DURATION[ra]) for ra in rayleighs]
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = []

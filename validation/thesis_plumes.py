@@ -24,7 +24,7 @@ def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=32)
     args = p.parse_args(argv)
-    resolution = 16 if args.quick else args.resolution
+    resolution = 24 if args.quick else args.resolution
     duration = 10.0 if args.quick else DURATION
     overrides = {"resolution.particles_per_height": resolution, "output.diagnostics_every": 20}
     run = common.convection_run(f"plumes_N{resolution}", CASE, overrides, duration, args.runs / "thesis_plumes",
