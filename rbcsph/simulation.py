@@ -53,6 +53,15 @@ def _git_commit() -> str | None:
 CLUMPING_LIMIT = 0.1
 
 
+def clumping_warning(closest: float | None) -> str | None:
+    """The summary's warning when the smallest pair distance (over dr) fell below CLUMPING_LIMIT."""
+    if closest is None or not closest < CLUMPING_LIMIT:
+        return None
+    return (f"particles clumped: the smallest pair distance reached {closest:.2g} dr (< {CLUMPING_LIMIT} dr; "
+            f"tensile instability where the pressure is negative): raise numerics.artificial_pressure or "
+            f"numerics.background_pressure_factor, or the resolution")  # fmt: skip
+
+
 class Simulation:
     """One convection run.
 
@@ -457,12 +466,9 @@ class Simulation:
                     summary["min_pair_distance_over_dr"] = float(np.min(series["min_pair_distance"]))
                 summary["mach_max"] = float(np.max(series["mach_max"]))
         summary["warnings"] = self.warnings(self.info())
-        closest = summary.get("min_pair_distance_over_dr")
-        if closest is not None and closest < CLUMPING_LIMIT:
-            summary["warnings"].append(
-                f"particles clumped: the smallest pair distance reached {closest:.2g} dr (< {CLUMPING_LIMIT} dr; "
-                f"tensile instability where the pressure is negative): raise numerics.artificial_pressure or "
-                f"numerics.background_pressure_factor, or the resolution")  # fmt: skip
+        clumped = clumping_warning(summary.get("min_pair_distance_over_dr"))
+        if clumped:
+            summary["warnings"].append(clumped)
         summary["git_commit"] = _git_commit()
         summary["case_resolved"] = case.to_dict()
         return summary

@@ -15,7 +15,7 @@ import pytest
 from rbcsph.case import load_case
 from rbcsph.health import check_state
 from rbcsph.particles import FLUID
-from rbcsph.simulation import Simulation
+from rbcsph.simulation import CLUMPING_LIMIT, Simulation, clumping_warning
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "helium_5K.toml"
 
@@ -55,6 +55,13 @@ def test_closest_pair_distance_matches_brute_force(short_run):
     d = np.linalg.norm(position[fluid][:, None, :] - position[None, :, :], axis=2)
     d[(d == 0.0) | (d >= support)] = np.inf
     assert simulation.solver.physics.closest_pair_distance() == pytest.approx(float(d.min()), rel=1e-12)
+
+
+def test_clumping_is_reported():
+    assert clumping_warning(None) is None and clumping_warning(0.28) is None
+    message = clumping_warning(2.7e-17)  # the merged pair of cases/helium_strong_nob.toml
+    assert "clumped" in message and "numerics.artificial_pressure" in message
+    assert clumping_warning(0.5 * CLUMPING_LIMIT) is not None
 
 
 @pytest.mark.slow
