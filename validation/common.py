@@ -204,6 +204,32 @@ def nusselt_statistics(run: CaseRun, window_ff: float, steady_tolerance: float =
     return row
 
 
+def reference_rows(runs: list[CaseRun], rayleighs, references, window_ff: float) -> list[dict]:
+    """nusselt_statistics of each run with its Ra and reference Nu attached."""
+    rows = []
+    for run, rayleigh, reference in zip(runs, rayleighs, references, strict=True):
+        row = nusselt_statistics(run, window_ff)
+        row.update(rayleigh=rayleigh, reference=reference)
+        rows.append(row)
+    return rows
+
+
+def nusselt_table(rows) -> str:
+    """Markdown table of nusselt_statistics rows that carry "rayleigh" and "reference"."""
+    lines = ["| Ra | L/dr | Nu bottom | Nu top | Nu volume | reference | plates error | estimator spread | steady | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        if r["status"] != "completed":
+            lines.append(f"| {r['run']} | | {r['status']} | | | | | | | |")
+            continue
+        ref = r["reference"]
+        error = f"{100 * (r['nusselt_plates'] / ref - 1):+.1f} %" if ref else ""
+        lines.append(f"| {r['rayleigh']:g} | {r['particles_per_height']} | {r['nusselt_bottom']:.3f} | "
+                     f"{r['nusselt_top']:.3f} | {r['nusselt_volume']:.3f} | {ref or ''} | {error} | "
+                     f"{100 * r['estimator_spread']:.1f} % | {'yes' if r['steady'] else 'no'} | {r['wall_seconds']:.0f} |")  # fmt: skip
+    return "\n".join(lines)
+
+
 def nusselt_series_figure(case_runs: list[CaseRun], path: Path, title: str, reference: dict | None = None) -> None:
     """Nu(t) of every run (plates mean solid, volume dotted), one colour per run."""
     import matplotlib

@@ -35,11 +35,7 @@ def main(argv=None):
     runs += [heat_transport.periodic_run(RAYLEIGH, 24, args.runs, ratio, duration_ff=length) for ratio in smoothing]
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
-    rows = []
-    for run in runs:
-        row = common.nusselt_statistics(run, heat_transport.WINDOW)
-        row.update(rayleigh=RAYLEIGH, reference=REFERENCE)
-        rows.append(row)
+    rows = common.reference_rows(runs, [RAYLEIGH] * len(runs), [REFERENCE] * len(runs), heat_transport.WINDOW)
     done = [r for r in rows if r["status"] == "completed" and r["smoothing_ratio"] == 1.7]
     order = {}
     for estimator in ("nusselt_plates", "nusselt_volume"):
@@ -47,7 +43,7 @@ def main(argv=None):
         n = np.array([r["particles_per_height"] for r in done], dtype=float)
         if len(done) >= 2 and np.all(errors > 0):
             order[estimator] = float(-np.polyfit(np.log(n), np.log(errors), 1)[0])
-    text = heat_transport.table(rows, lambda r: REFERENCE)
+    text = common.nusselt_table(rows)
     text += "\n\n| h/dr | " + " | ".join(f"{r['smoothing_ratio']:g} (L/dr {r['particles_per_height']})" for r in rows
                                           if r["status"] == "completed") + " |"  # fmt: skip
     print(text)

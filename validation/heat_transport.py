@@ -38,21 +38,6 @@ def periodic_run(rayleigh: float, resolution: int, root, smoothing_ratio: float 
     return common.convection_run(name, CASE, overrides, duration_ff or duration(rayleigh), root / "periodic")
 
 
-def table(rows, reference_of) -> str:
-    lines = ["| Ra | L/dr | Nu bottom | Nu top | Nu volume | reference | plates error | estimator spread | steady | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for r in rows:
-        if r["status"] != "completed":
-            lines.append(f"| {r['run']} | | {r['status']} | | | | | | | |")
-            continue
-        ref = reference_of(r)
-        error = f"{100 * (r['nusselt_plates'] / ref - 1):+.1f} %" if ref else ""
-        lines.append(f"| {r['rayleigh']:g} | {r['particles_per_height']} | {r['nusselt_bottom']:.3f} | "
-                     f"{r['nusselt_top']:.3f} | {r['nusselt_volume']:.3f} | {ref or ''} | {error} | "
-                     f"{100 * r['estimator_spread']:.1f} % | {'yes' if r['steady'] else 'no'} | {r['wall_seconds']:.0f} |")  # fmt: skip
-    return "\n".join(lines)
-
-
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=24, help="particles per height")
@@ -62,12 +47,8 @@ def main(argv=None):
     runs = [periodic_run(ra, resolution, args.runs, duration_ff=30.0 if args.quick else None) for ra in rayleighs]
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
-    rows = []
-    for ra, run in zip(rayleighs, runs):
-        row = common.nusselt_statistics(run, 10.0 if args.quick else WINDOW)
-        row.update(rayleigh=ra, reference=REFERENCE[ra])
-        rows.append(row)
-    text = table(rows, lambda r: r["reference"])
+    rows = common.reference_rows(runs, rayleighs, [REFERENCE[ra] for ra in rayleighs], 10.0 if args.quick else WINDOW)
+    text = common.nusselt_table(rows)
     print(text)
     name = "heat_transport_quick.json" if args.quick else f"heat_transport_N{resolution}.json"
     common.write_results(args.results / name, {

@@ -14,7 +14,6 @@ from __future__ import annotations
 import time
 
 import common
-import heat_transport
 
 CASE = common.CASES / "rbc_ra1e6_box.toml"
 REFERENCE = {1.0e4: 2.158, 1.0e5: 3.910, 1.0e6: 6.31}
@@ -38,12 +37,8 @@ def main(argv=None):
     runs = [box_run(ra, resolution, args.runs, 60.0 if args.quick else DURATION[ra]) for ra in rayleighs]
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
-    rows = []
-    for ra, run in zip(rayleighs, runs):
-        row = common.nusselt_statistics(run, 10.0 if args.quick else WINDOW)
-        row.update(rayleigh=ra, reference=REFERENCE[ra])
-        rows.append(row)
-    text = heat_transport.table(rows, lambda r: r["reference"])
+    rows = common.reference_rows(runs, rayleighs, [REFERENCE[ra] for ra in rayleighs], 10.0 if args.quick else WINDOW)
+    text = common.nusselt_table(rows)
     print(text)
     name = "square_box_quick.json" if args.quick else f"square_box_N{resolution}.json"
     common.write_results(args.results / name, {
