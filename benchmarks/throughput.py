@@ -2,7 +2,7 @@
 
 One step = kick-drift, cell-list rebuild with reordering, density summation and
 EOS, the fused rates pass (pressure force, viscosity, conduction) and kick, on
-a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 1.7 dr,
+a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 2.2 dr in 2-D and 1.7 dr in 3-D,
 rbcsph's default smoothing ratio, isobaric linear-law fluid). Prints particle-steps per second and writes JSON.
 
     python benchmarks/throughput.py                 # the standard set, f64 and f32
@@ -49,7 +49,7 @@ def build_solver(dim: int, count: int, smoothing_ratio: float | None = None):
 
     from rbcsph.boxes import periodic_box
     from rbcsph.eos import IsobaricEOS, LinearLaw
-    from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
+    from rbcsph.geometry import default_smoothing_ratio
     from rbcsph.integrator import TimeStepLimits
     from rbcsph.physics import PhysicsOptions
     from rbcsph.transport import ConstantTransport
@@ -65,7 +65,7 @@ def build_solver(dim: int, count: int, smoothing_ratio: float | None = None):
         transport,
         lattice_cells(dim, count),
         spacing=1.0,
-        smoothing_ratio=DEFAULT_SMOOTHING_RATIO if smoothing_ratio is None else smoothing_ratio,
+        smoothing_ratio=default_smoothing_ratio(dim) if smoothing_ratio is None else smoothing_ratio,
         temperature=lambda x: 1.0 + 0.05 * np.sin(2 * np.pi * x[:, 0] / x[:, 0].max()),
         velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
         jitter_fraction=0.2,
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
                     )
     runs = list(best.values())
     report = {
-        "benchmark": "full rbcsph step, periodic box, jittered lattice, h = 1.7 dr",
+        "benchmark": "full rbcsph step, periodic box, jittered lattice, default h/dr (2.2 in 2-D, 1.7 in 3-D)",
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
         "load_average": os.getloadavg(),
         "runs": runs,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import DEFAULT_SMOOTHING_RATIO, jitter, periodic_lattice
+from .geometry import default_smoothing_ratio, jitter, periodic_lattice
 from .solver import Solver, SolverSettings
 
 
@@ -13,7 +13,7 @@ def periodic_box(
     transport,
     cells,
     spacing: float,
-    smoothing_ratio: float = DEFAULT_SMOOTHING_RATIO,
+    smoothing_ratio: float | None = None,
     lattice: str | None = None,
     density: float | None = None,
     temperature=None,
@@ -29,7 +29,8 @@ def periodic_box(
     cells : sequence of int
         Lattice cells per axis (see :func:`rbcsph.geometry.periodic_lattice`).
     spacing : float
-        Mean particle spacing dr [m]; h = smoothing_ratio * dr.
+        Mean particle spacing dr [m]; h = smoothing_ratio * dr (default
+        :func:`rbcsph.geometry.default_smoothing_ratio`).
     lattice : str, optional
         Default "hexagonal" (2-D) or "bcc" (3-D).
     density : float, optional
@@ -43,6 +44,7 @@ def periodic_box(
     settings : passed to :class:`SolverSettings` (physics=..., time_step=...).
     """
     dim = len(cells)
+    smoothing_ratio = smoothing_ratio or default_smoothing_ratio(dim)
     lattice = lattice or ("hexagonal" if dim == 2 else "bcc")
     position, box = periodic_lattice(lattice, cells, spacing)
     if jitter_fraction > 0.0:

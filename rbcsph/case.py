@@ -55,6 +55,8 @@ import annotated_types as at
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .geometry import default_smoothing_ratio
+
 __all__ = ["Case", "CaseError", "load_case", "case_from_dict", "write_resolved"]
 
 
@@ -110,7 +112,9 @@ class Cell(_Section):
 
 class Resolution(_Section):
     particles_per_height: int = _f(..., "Fluid particles across the height, H / dr.", ge=8, le=2000)
-    smoothing_ratio: float = _f(1.7, "Smoothing length over spacing, h / dr (1.7: stable lattices, see rbcsph.geometry).", ge=1.0, le=3.0)
+    smoothing_ratio: float | None = _f(
+        None, "Smoothing length over spacing, h / dr; default 2.2 in 2-D, 1.7 in 3-D (see rbcsph.geometry).",
+        ge=1.0, le=3.0)
     lattice: Literal["auto", "hexagonal", "square", "bcc", "cubic"] = _f(
         "auto", "Initial lattice; auto = hexagonal (2-D) or bcc (3-D).")
     wall_layers: int = _f(0, "Wall particle layers; 0 = enough to fill the kernel support.", ge=0)
@@ -214,8 +218,14 @@ class Numerics(_Section):
     artificial_pressure: float = _f(
         0.2, "Monaghan tensile-instability epsilon (acts only where P < 0; docs/validation.md); 0 = off.", ge=0, le=1)
     artificial_pressure_exponent: int = _f(4, "Monaghan exponent n.", ge=1, le=8)
-    lennard_jones: bool = _f(False, "Lennard-Jones wall repulsion on/off.")
+    lennard_jones: bool = _f(
+        True, "Lennard-Jones repulsion on/off (with the defaults: a core of 0.5 dr against pairing and wall "
+        "penetration, docs/method.md §4).")
     lennard_jones_strength: float = _f(0.0, "Lennard-Jones strength D; 0 = automatic.", "m^2/s^2", ge=0)
+    lennard_jones_range: float = _f(
+        0.5, "Lennard-Jones radius r0 / dr (the force acts within r0; Monaghan's wall barrier: 1).", gt=0, le=2)
+    lennard_jones_pairs: Literal["walls", "all"] = _f(
+        "all", "Lennard-Jones between fluid and wall particles only, or also between fluid particles.")
     cfl: float = _f(0.25, "Acoustic CFL number.", gt=0, le=1)
     viscous_number: float = _f(0.05, "Viscous time-step number (measured stability limit ~0.07).", gt=0, le=1)
     heat_number: float = _f(0.1, "Conduction time-step number (measured stability limit ~0.13).", gt=0, le=1)
@@ -366,6 +376,7 @@ def _resolve(case: Case, source: str = "<dict>") -> Case:
     d = case.to_dict()
     if case.dim == 3:
         d["cell"].setdefault("depth_ratio", case.cell.aspect_ratio)
+    d["resolution"].setdefault("smoothing_ratio", default_smoothing_ratio(case.dim))
     fluid = d["fluid"]
     if case.fluid.eos in ("quadratic_fit", "helium"):
         fluid.setdefault(case.fluid.eos, {})

@@ -15,8 +15,17 @@ equilibrium of the SPH energy. Measured in a periodic box at P = 0.25 rho c^2
 by ~700x at h/dr = 1.45-1.5 and ~8x at 2.0 (alternate rows sliding), but stays
 at the noise level at 1.2-1.4 and 1.7-1.8 and 2.2; bcc grows at 1.4-1.5 and 2.0
 and is stable at 1.3 and 1.7-1.8; the square lattice grows slowly at 1.5 and is
-stable at 2.0. Hence the default h/dr = 1.7: stable on both default lattices,
-with viscosity and conductivity within 1 % of the input (tests/test_waves.py).
+stable at 2.0.
+
+It also sets the accuracy of a convecting (disordered) particle fluid, which
+no lattice test sees: at fixed h/dr the SPH error has a part that does not
+shrink with dr (the particle-noise, or discretisation, error). Measured in the
+periodic Ra = 1e4 cell (docs/validation.md, "Smoothing ratio"): Nu is 5 % low
+at h/dr = 1.7 at every L/dr from 16 to 32, 2.2 % low at 2.0 and 1.0 % low at 2.2;
+the velocity noise left over a smooth fit falls from 8-10 % to 5 % of the rms speed.
+At 2.4 a particle got through a plate. Hence the 2-D default 2.2 (stable
+hexagonal lattice, ~57 neighbours); 3-D keeps 1.7 (bcc is not stable at 2.0, and
+(2.2/1.7)^3 = 2.2x the neighbours), where the convection accuracy is not validated.
 """
 
 
@@ -27,8 +36,13 @@ import math
 import numpy as np
 
 LATTICES = {2: ("hexagonal", "square"), 3: ("bcc", "cubic")}
-#: Default h / dr: see the module docstring for why not 1.5.
-DEFAULT_SMOOTHING_RATIO = 1.7
+#: Default h / dr per dimension: see the module docstring.
+DEFAULT_SMOOTHING_RATIOS = {2: 2.2, 3: 1.7}
+
+
+def default_smoothing_ratio(dim: int) -> float:
+    """rbcsph's default h / dr in ``dim`` dimensions (module docstring)."""
+    return DEFAULT_SMOOTHING_RATIOS[dim]
 
 
 def lattice_cell(kind: str, dim: int, spacing: float):

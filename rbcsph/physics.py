@@ -61,8 +61,13 @@ class PhysicsOptions:
         n of that term.
     lennard_jones_strength : float
         D [m^2/s^2] of the repulsive wall force D ((r0/r)^12 - (r0/r)^4) e / r on fluid
-        particles within r0 = dr of a wall particle (Monaghan 1994; seed §3.4.2);
+        particles within r0 of a wall particle (Monaghan 1994; seed §3.4.2);
         0 = off. A conservative pair force: its potential is in the wall energy.
+    lennard_jones_radius : float
+        r0 [m]; 0 means the spacing dr (Monaghan's choice).
+    lennard_jones_fluid : bool
+        Also between fluid particles (a repulsive core against pairing): pair force
+        2 m_a m_b / (m_a + m_b) D (...) e / r, so momentum stays exact.
     """
 
     gravity: tuple = (0.0, 0.0)
@@ -76,6 +81,8 @@ class PhysicsOptions:
     artificial_pressure: float = 0.0
     artificial_pressure_exponent: int = 4
     lennard_jones_strength: float = 0.0
+    lennard_jones_radius: float = 0.0
+    lennard_jones_fluid: bool = False
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
@@ -118,6 +125,7 @@ class Physics:
             float(eos.reference_pressure),
         )
         self.viscous_factor = float(self.dim + 2)
+        self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
 
     @ti.func
     def pressure_shift(self, x):
@@ -235,6 +243,9 @@ class Physics:
             if ti.static(self.options.lennard_jones_strength > 0.0):
                 if fluid_i and not fluid_j:
                     force += self.lennard_jones_pair(r_ij, r2)
+                if ti.static(self.options.lennard_jones_fluid):
+                    if fluid_i and fluid_j:
+                        force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2)
             heat = 0.0
             if ti.static(self.options.viscosity):
                 force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta)
@@ -260,10 +271,26 @@ class Physics:
         return -p.mass[j] * repulsion * f ** self.options.artificial_pressure_exponent * w * r_ij
 
     @ti.func
+    def fluid_pair_weight(self, i, j):
+        """2 m_b / (m_a + m_b): per unit mass of a, a force symmetric in the pair."""
+        p = self.particles
+        return 2.0 * p.mass[j] / (p.mass[i] + p.mass[j])
+
+    @ti.func
+    def lennard_jones_potential(self, r2):
+        """phi(r) = D ((r0/r)^12 / 12 - (r0/r)^4 / 4 + 1/6) [m^2/s^2], zero at and beyond r0."""
+        r0 = self.lennard_jones_radius
+        phi = 0.0
+        if r2 < r0 * r0 and r2 > 0.0:
+            ratio4 = (r0 * r0 / r2) ** 2
+            phi = self.options.lennard_jones_strength * (ratio4 * ratio4 * ratio4 / 12.0 - ratio4 / 4.0 + 1.0 / 6.0)
+        return phi
+
+    @ti.func
     def lennard_jones_pair(self, r_ij, r2):
-        """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 = dr (repulsive only)."""
+        """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 (repulsive only)."""
         force = ti.Vector.zero(float, self.dim)
-        r0 = self.options.particle_spacing
+        r0 = self.lennard_jones_radius
         if r2 < r0 * r0:
             ratio2 = r0 * r0 / r2
             ratio4 = ratio2 * ratio2
@@ -359,13 +386,10 @@ class Physics:
         if p.kind[j] != FLUID:
             acc[0] += p.mass[j] * p.pressure_term[j] * self.kernel.value(ti.sqrt(r2))
             if ti.static(self.options.lennard_jones_strength > 0.0):
-                r0 = self.options.particle_spacing
-                if r2 < r0 * r0 and r2 > 0.0:
-                    ratio4 = (r0 * r0 / r2) ** 2
-                    # phi(r) = D ((r0/r)^12 / 12 - (r0/r)^4 / 4 + 1/6), zero at r0.
-                    acc[0] += self.options.lennard_jones_strength * (
-                        ratio4 * ratio4 * ratio4 / 12.0 - ratio4 / 4.0 + 1.0 / 6.0
-                    )
+                acc[0] += self.lennard_jones_potential(r2)
+        if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
+            if p.kind[j] == FLUID:  # half of the fluid pair's potential to each (i is fluid)
+                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * self.lennard_jones_potential(r2)
 
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):

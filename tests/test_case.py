@@ -55,7 +55,7 @@ def test_defaults_resolved(tmp_path):
     case = load_case(write(tmp_path, MINIMAL, "rb2d.toml"))
     assert case.name == "rb2d" and case.output.directory == "runs/rb2d"
     assert case.cell.height == 1.0 and case.cell.depth_ratio is None
-    assert case.resolution.smoothing_ratio == 1.7 and case.resolution.lattice == "auto"
+    assert case.resolution.smoothing_ratio == 2.2 and case.resolution.lattice == "auto"
     assert case.numerics.sound_speed is None and case.numerics.sound_speed_factor is None
     assert case.numerics.background_pressure_factor is None  # chosen by rbcsph.fluids
     assert case.output.interval == pytest.approx(50.0 / 20)

@@ -98,9 +98,9 @@ def test_conduction_centre_temperature_and_boundary_layers(conduction_run):
 @pytest.mark.parametrize("barrier", ["none", "lennard_jones"])
 def test_energy_budget_closes(barrier):
     """Closed convecting box: E(t) - E(0) = heat given by the plates, within 1 %
-    of the heat that flowed through the cell; also with the (conservative)
-    Lennard-Jones wall barrier, whose potential is part of the wall energy."""
-    extra = ["numerics.lennard_jones=true"] if barrier == "lennard_jones" else []
+    of the heat that flowed through the cell; without the Lennard-Jones core and
+    with it (the default: conservative, its potential is part of the energy)."""
+    extra = ["numerics.lennard_jones=false"] if barrier == "none" else []
     case = case_from_dict(
         case_dict("quickstart.toml"),
         "budget",

@@ -27,7 +27,8 @@ def power_law_transport():
     return TabulatedTransport(temperature, 0.02 * temperature**0.7, 0.02 * temperature**0.7)
 
 
-def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jitter=0.05, seed=3, transport=None):
+def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jitter=0.05, seed=3, transport=None,
+                  core=False):
     """A fluid with smooth velocity and temperature waves (Mach ~ amplitude) on a
     lattice jittered by ``jitter`` dr; c = 1 m/s, nu = kappa = 0.02 m^2/s."""
     eos = IsobaricEOS(
@@ -58,6 +59,12 @@ def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jit
             conduction="pairwise" if dissipation else "off",
             background_pressure=0.05,
             pressure_force=pressure_force,
+            # The repulsive core between fluid particles; 0.8 dr reaches the closest
+            # pairs of a lattice jittered by 0.15 dr.
+            lennard_jones_strength=0.02 if core else 0.0,
+            lennard_jones_radius=0.8 if core else 0.0,
+            lennard_jones_fluid=core,
+            particle_spacing=1.0,
         ),
         time_step=TimeStepLimits(fixed_dt=dt),
     )
@@ -124,3 +131,23 @@ def test_energy_with_dissipation_converges_with_dt():
     fine = energy_error(disturbed_box(0.05, dt=0.1), 1000)
     ratio = np.abs(coarse).max() / np.abs(fine).max()
     assert ratio == pytest.approx(4.0, rel=0.15), f"dt-halving ratio {ratio:.3f}"
+
+
+def test_repulsive_core_conserves_momentum_and_energy():
+    """The Lennard-Jones core between fluid particles is a pair potential: momentum
+    exact, and the energy (its potential included) bounded and second order in dt."""
+    solver = disturbed_box(0.005, dt=0.2, dissipation=False, jitter=0.15, core=True)
+    core = solver.physics.energy_terms()[:, 3].sum()
+    assert core > 1e-3 * solver.totals()["kinetic_energy"]  # the core acts on this box
+    before = solver.totals()
+    coarse = energy_error(solver, 1000)
+    after = solver.totals()
+    scale = np.sum(solver.get("mass")[:, None] * np.abs(solver.get("velocity")))
+    for axis in "xy":
+        assert abs(after[f"momentum_{axis}"] - before[f"momentum_{axis}"]) < 1e-13 * scale
+    assert np.abs(coarse).max() < 0.05 * core
+    fine = energy_error(disturbed_box(0.005, dt=0.1, dissipation=False, jitter=0.15, core=True), 2000)
+    ratio = np.abs(coarse).max() / np.abs(fine).max()
+    # Measured 3.53 (the stiff core keeps it below the asymptotic 4); a potential
+    # missing from the energy, or counted twice, leaves an O(1) error: ratio ~1.
+    assert 3.0 < ratio < 5.0, f"dt-halving ratio {ratio:.3f}"

@@ -2,8 +2,8 @@
 
 With P = 0.25 rho c^2, a hexagonal lattice at h/dr = 1.5 is an unstable
 equilibrium (alternate rows start to slide: noise grows ~700x in 120 dr/c),
-while at the default h/dr = 1.7 the noise stays put. This test guards the
-default against a change that would bring the instability back.
+while at the 2-D default h/dr = 2.2 (and at 1.7) the noise stays put. This
+test guards the default against a change that would bring the instability back.
 """
 
 import numpy as np
@@ -11,7 +11,7 @@ import pytest
 
 from rbcsph.boxes import periodic_box
 from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
+from rbcsph.geometry import default_smoothing_ratio
 from rbcsph.physics import PhysicsOptions
 from rbcsph.transport import ConstantTransport
 
@@ -39,8 +39,8 @@ def noise_growth(smoothing_ratio, background=0.25, duration=120.0):
 
 
 def test_default_lattice_is_stable_under_background_pressure():
-    assert DEFAULT_SMOOTHING_RATIO == pytest.approx(1.7)
-    assert noise_growth(DEFAULT_SMOOTHING_RATIO) < 3.0
+    assert default_smoothing_ratio(2) == pytest.approx(2.2)
+    assert noise_growth(default_smoothing_ratio(2)) < 3.0
 
 
 def test_hexagonal_lattice_at_h_1_5_is_unstable():

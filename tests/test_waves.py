@@ -1,7 +1,7 @@
 """Effective viscosity and conductivity from decaying waves in a periodic box
 (physics.md §3): a shear wave v_y = U sin(k x) must decay at nu k^2 and a
 temperature wave T = T0 + dT sin(k x) at kappa k^2, within 3 %, in 2-D
-(hexagonal lattice) and 3-D (bcc lattice) at the default h/dr = 1.7.
+(hexagonal lattice) and 3-D (bcc lattice) at the default h/dr (2.2 in 2-D, 1.7 in 3-D).
 
 Both are measured twice: as the instantaneous rate of the operators (the
 Rayleigh quotient of dv/dt and dT/dt on the mode) and as the exponential decay
@@ -13,7 +13,7 @@ import pytest
 
 from rbcsph.boxes import box_length, periodic_box
 from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.geometry import DEFAULT_SMOOTHING_RATIO
+from rbcsph.geometry import default_smoothing_ratio
 from rbcsph.physics import PhysicsOptions
 from rbcsph.transport import ConstantTransport
 
@@ -44,7 +44,7 @@ def make_wave_box(dim, lattice, cells, smoothing_ratio=None):
         transport,
         cells,
         spacing=1.0,
-        smoothing_ratio=smoothing_ratio or DEFAULT_SMOOTHING_RATIO,
+        smoothing_ratio=smoothing_ratio or default_smoothing_ratio(dim),
         lattice=lattice,
         temperature=lambda x: 1.0 + TEMPERATURE_AMPLITUDE * np.sin(wavenumber * x[:, 0]),
         velocity=velocity,

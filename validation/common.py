@@ -21,12 +21,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+from rbcsph.geometry import default_smoothing_ratio
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"
 RESULTS = Path(__file__).resolve().parent / "results"
 FIGURES = ROOT / "docs" / "figures"
 RUNS = ROOT / "runs" / "validation"  # one folder per parameter set: see --runs
+# Every study runs rbcsph's 2-D defaults; the smoothing ratio is named in the run rows.
+SMOOTHING_RATIO = default_smoothing_ratio(2)
 
 
 @dataclasses.dataclass
@@ -200,7 +203,7 @@ def nusselt_statistics(run: CaseRun, window_ff: float, steady_tolerance: float =
     for key in ("fluid_particles", "particles", "steps", "wall_seconds", "mach_max", "escaped_max"):
         row[key] = summary.get(key)
     row["particles_per_height"] = run.overrides.get("resolution.particles_per_height")
-    row["smoothing_ratio"] = run.overrides.get("resolution.smoothing_ratio", 1.7)
+    row["smoothing_ratio"] = run.overrides.get("resolution.smoothing_ratio", SMOOTHING_RATIO)
     return row
 
 
@@ -216,15 +219,15 @@ def reference_rows(runs: list[CaseRun], rayleighs, references, window_ff: float)
 
 def nusselt_table(rows) -> str:
     """Markdown table of nusselt_statistics rows that carry "rayleigh" and "reference"."""
-    lines = ["| Ra | L/dr | Nu bottom | Nu top | Nu volume | reference | plates error | estimator spread | steady | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| Ra | L/dr | h/dr | Nu bottom | Nu top | Nu volume | reference | plates error | estimator spread | steady | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         if r["status"] != "completed":
-            lines.append(f"| {r['run']} | | {r['status']} | | | | | | | |")
+            lines.append(f"| {r['run']} | | | {r['status']} | | | | | | | |")
             continue
         ref = r["reference"]
         error = f"{100 * (r['nusselt_plates'] / ref - 1):+.1f} %" if ref else ""
-        lines.append(f"| {r['rayleigh']:g} | {r['particles_per_height']} | {r['nusselt_bottom']:.3f} | "
+        lines.append(f"| {r['rayleigh']:g} | {r['particles_per_height']} | {r['smoothing_ratio']:g} | {r['nusselt_bottom']:.3f} | "
                      f"{r['nusselt_top']:.3f} | {r['nusselt_volume']:.3f} | {ref or ''} | {error} | "
                      f"{100 * r['estimator_spread']:.1f} % | {'yes' if r['steady'] else 'no'} | {r['wall_seconds']:.0f} |")  # fmt: skip
     return "\n".join(lines)

@@ -1,11 +1,10 @@
 """Study 5 of the validation: Nu against resolution and smoothing ratio (issue 5).
 
 Ra = 1e4 in the periodic cell of heat_transport.py (reference Nu = 2.652).
-Resolutions L/dr = 16, 24, 32 at h/dr = 1.7 give the observed order from a
-least-squares fit of log|Nu - 2.652| against log(L/dr); h/dr = 1.5 and 2.0 at
-L/dr = 24 show the smoothing-ratio dependence (h/dr = 1.5 made lattices
-unstable under a background pressure, docs/method.md §1; the cell now runs
-without one, so it is tried again).
+Resolutions L/dr = 16, 24, 32 at the default h/dr (2.2) give the observed order
+from a least-squares fit of log|Nu - 2.652| against log(L/dr); h/dr = 1.7, 2.0
+and 2.4 at L/dr = 24 show the smoothing-ratio dependence, which at fixed h/dr
+does not shrink with dr (the particle-noise error, docs/validation.md §5).
 
     python validation/convergence.py [--quick]
 """
@@ -21,7 +20,7 @@ import numpy as np
 RAYLEIGH = 1.0e4
 REFERENCE = 2.652
 RESOLUTIONS = (16, 24, 32)
-SMOOTHING = (1.5, 2.0)
+SMOOTHING = (1.7, 2.0, 2.4)
 
 
 def main(argv=None):
@@ -36,7 +35,7 @@ def main(argv=None):
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = common.reference_rows(runs, [RAYLEIGH] * len(runs), [REFERENCE] * len(runs), heat_transport.WINDOW)
-    done = [r for r in rows if r["status"] == "completed" and r["smoothing_ratio"] == 1.7]
+    done = [r for r in rows if r["status"] == "completed" and r["smoothing_ratio"] == common.SMOOTHING_RATIO]
     order = {}
     for estimator in ("nusselt_plates", "nusselt_volume"):
         errors = np.array([abs(r[estimator] - REFERENCE) for r in done])
@@ -44,8 +43,6 @@ def main(argv=None):
         if len(done) >= 2 and np.all(errors > 0):
             order[estimator] = float(-np.polyfit(np.log(n), np.log(errors), 1)[0])
     text = common.nusselt_table(rows)
-    text += "\n\n| h/dr | " + " | ".join(f"{r['smoothing_ratio']:g} (L/dr {r['particles_per_height']})" for r in rows
-                                          if r["status"] == "completed") + " |"  # fmt: skip
     print(text)
     print("observed order:", order)
     common.write_results(args.results / ("convergence_quick.json" if args.quick else "convergence.json"), {
@@ -70,7 +67,7 @@ def figure(rows, order, path):
                   label=f"{label} (order {order.get(key, float('nan')):.2f})")
     ax.set_xlabel("L / dr")
     ax.set_ylabel("|Nu - 2.652| / 2.652")
-    ax.set_title("Ra = 1e4, periodic, h/dr = 1.7")
+    ax.set_title(f"Ra = 1e4, periodic, h/dr = {common.SMOOTHING_RATIO:g}")
     ax.legend()
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -28,13 +28,15 @@ def duration(rayleigh: float) -> float:
     return 80.0 if rayleigh <= 5000.0 else 50.0
 
 
-def periodic_run(rayleigh: float, resolution: int, root, smoothing_ratio: float = 1.7, duration_ff=None):
-    """The shared run of one (Ra, L/dr, h/dr): studies 3 and 5 reuse each other's runs."""
+def periodic_run(rayleigh: float, resolution: int, root, smoothing_ratio: float | None = None, duration_ff=None):
+    """The shared run of one (Ra, L/dr, h/dr): studies 3 and 5 reuse each other's runs.
+    ``smoothing_ratio`` None: rbcsph's 2-D default."""
+    smoothing_ratio = smoothing_ratio or common.SMOOTHING_RATIO
     overrides = {"fluid.rayleigh": rayleigh, "resolution.particles_per_height": resolution,
                  "cell.aspect_ratio": ASPECT, "output.diagnostics_every": 20}  # fmt: skip
-    if smoothing_ratio != 1.7:
+    if smoothing_ratio != common.SMOOTHING_RATIO:
         overrides["resolution.smoothing_ratio"] = smoothing_ratio
-    name = f"Ra{rayleigh:g}_N{resolution}" + ("" if smoothing_ratio == 1.7 else f"_h{smoothing_ratio:g}")
+    name = f"Ra{rayleigh:g}_N{resolution}" + ("" if smoothing_ratio == common.SMOOTHING_RATIO else f"_h{smoothing_ratio:g}")
     return common.convection_run(name, CASE, overrides, duration_ff or duration(rayleigh), root / "periodic")
 
 
