@@ -17,7 +17,7 @@ import common
 
 CASE = common.CASES / "rbc_ra1e6_box.toml"
 REFERENCE = {1.0e4: 2.158, 1.0e5: 3.910, 1.0e6: 6.31}
-DURATION = {1.0e4: 60.0, 1.0e5: 60.0, 1.0e6: 40.0}
+DURATION = {1.0e4: 60.0, 1.0e5: 60.0, 1.0e6: 120.0}
 WINDOW = 15.0
 
 
