@@ -51,9 +51,10 @@ def test_onset_growth_rates_bracket_the_critical_rayleigh_number(studies, tmp_pa
     import onset
 
     critical = onset.main(_args(tmp_path))
-    ra_c = critical["16"]["critical_rayleigh"]
+    ra_c = critical["24"]["critical_rayleigh"]
     assert math.isfinite(ra_c)
-    assert abs(ra_c / 1707.76 - 1.0) < 0.05  # reduced run: L/dr = 16, 20 t_ff, three Ra
+    # Reduced run: L/dr = 24, 20 t_ff, three Ra (the full study: -0.5 %); target 3 %.
+    assert abs(ra_c / 1707.76 - 1.0) < 0.03
 
 
 def test_periodic_heat_transport_at_ra_5000(studies, tmp_path):
@@ -67,8 +68,8 @@ def test_periodic_heat_transport_at_ra_5000(studies, tmp_path):
 
 def test_square_box_at_ra_1e4_convects(studies, tmp_path):
     """L/dr = 16, 60 t_ff from random noise: one roll forms (reference Nu 2.158;
-    at L/dr = 24 the full study is 11 % low and not yet steady, so the reduced
-    run checks that the box convects and holds its particles, not accuracy)."""
+    the full study at L/dr = 24 is 2.8 % low; h/dr 2.2 is coarse at L/dr = 16,
+    so the reduced run checks that the box convects and holds its particles)."""
     import square_box
 
     (row,) = square_box.main(_args(tmp_path))
@@ -81,11 +82,10 @@ def test_nusselt_is_resolution_independent_at_fixed_smoothing_ratio(studies, tmp
 
     rows, _ = convergence.main(_args(tmp_path))  # L/dr = 16 and 24, 50 t_ff each
     coarse, fine = (r["nusselt_plates"] for r in rows)
-    # Measured (docs/validation.md §5): 2.521 and 2.523, i.e. no longer
-    # resolution-limited at these L/dr but ~5 % below 2.652 (target 3 %: missed).
-    # A regression guard on that state, not the target:
+    # Measured (docs/validation.md §5): 2.627 and 2.619 at h/dr = 2.2, i.e. not
+    # resolution-limited at these L/dr, 1.2 % below 2.652; target 3 %.
     assert fine == pytest.approx(coarse, rel=0.02)
-    assert fine == pytest.approx(2.652, rel=0.06)
+    assert fine == pytest.approx(2.652, rel=0.03)
 
 
 def test_thesis_plumes_case_runs(studies, tmp_path):

@@ -163,7 +163,7 @@ def main(argv=None):
     p.add_argument("--resolutions", type=int, nargs="+", default=list(RESOLUTIONS), help="particles per height")
     args = p.parse_args(argv)
     rayleighs = (1500.0, 2000.0, 2600.0) if args.quick else RAYLEIGH
-    resolutions = (16,) if args.quick else tuple(args.resolutions)
+    resolutions = (24,) if args.quick else tuple(args.resolutions)  # h/dr 2.2 is coarse at 16
     duration = 20.0 if args.quick else DURATION
     case_runs = runs(rayleighs, resolutions, duration, args.runs)
     started = time.perf_counter()

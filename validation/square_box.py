@@ -17,13 +17,21 @@ import common
 
 CASE = common.CASES / "rbc_ra1e6_box.toml"
 REFERENCE = {1.0e4: 2.158, 1.0e5: 3.910, 1.0e6: 6.31}
-DURATION = {1.0e4: 60.0, 1.0e5: 60.0, 1.0e6: 120.0}
+DURATION = {1.0e4: 60.0, 1.0e5: 120.0, 1.0e6: 80.0}
 WINDOW = 15.0
+
+
+#: Seeded with the one-roll mode cos(pi x / L) at 5 % dT: from random noise the
+#: L/dr = 48 run settled after ~70 t_ff into two rolls stacked one above the
+#: other (Nu 4.5), a different state from the one-roll reference
+#: (results/square_box_N48_random_noise.json).
+ONE_ROLL = {"initial.perturbation": "mode", "initial.wavenumber": 3.141592653589793, "initial.amplitude": 0.05}
+SEEDED = (1.0e6,)
 
 
 def box_run(rayleigh, resolution, root, duration_ff):
     overrides = {"fluid.rayleigh": rayleigh, "resolution.particles_per_height": resolution,
-                 "output.diagnostics_every": 20}  # fmt: skip
+                 "output.diagnostics_every": 20, **(ONE_ROLL if rayleigh in SEEDED else {})}  # fmt: skip
     return common.convection_run(f"Ra{rayleigh:g}_N{resolution}", CASE, overrides, duration_ff, root / "square_box")
 
 
