@@ -41,15 +41,14 @@ class WendlandC2:
     def __repr__(self):
         return f"WendlandC2(dim={self.dim}, h={self.h:.6g} m, support={self.support:.6g} m)"
 
+    # Both functions are branch-free (t clamped at 0 beyond the support, where they
+    # are exactly 0), so that neighbour loops calling them can be vectorised.
     @ti.func
     def value(self, r):
-        """W(r) [1/m^d]."""
+        """W(r) [1/m^d]; 0 for r >= 2h."""
         q = r / self.h
-        result = 0.0
-        if q < 2.0:
-            t = 1.0 - 0.5 * q
-            result = self.coefficient * t * t * t * t * (1.0 + 2.0 * q)
-        return result
+        t = ti.max(1.0 - 0.5 * q, 0.0)
+        return self.coefficient * t * t * t * t * (1.0 + 2.0 * q)
 
     @ti.func
     def derivative_over_r(self, r):
@@ -59,11 +58,8 @@ class WendlandC2:
         by r for close pairs.
         """
         q = r / self.h
-        result = 0.0
-        if q < 2.0:
-            t = 1.0 - 0.5 * q
-            result = -5.0 * self.coefficient / (self.h * self.h) * t * t * t
-        return result
+        t = ti.max(1.0 - 0.5 * q, 0.0)
+        return -5.0 * self.coefficient / (self.h * self.h) * t * t * t
 
     @ti.func
     def derivative(self, r):

@@ -133,13 +133,16 @@ class CellList:
 
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
-    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template()):
+    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                    every: ti.template()):
         # ``xi`` already carries the periodic image shift of this range, so the
         # inner loop needs no minimum-image arithmetic.
         for j in range(begin, end):
             r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
-            if r2 < self.support * self.support:
+            if ti.static(every):
+                pair(i, j, r_ij, r2, acc)
+            elif r2 < self.support * self.support:
                 pair(i, j, r_ij, r2, acc)
 
     @ti.func
@@ -151,6 +154,23 @@ class CellList:
 
         Valid only after :meth:`build` (particles in cell order).
         """
+        self._for_each(i, position, pair, acc, False)
+
+    @ti.func
+    def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
+        """As :meth:`for_each_neighbour`, but ``pair`` is called for every particle
+        of the cell stencil, also beyond the support (r2 >= support^2), and must
+        add exactly zero there (the kernel functions are zero there).
+
+        Without the support test, a branch-free ``pair`` lets LLVM vectorise the
+        inner loop: about 3x fewer pairs are inside the support than in the
+        stencil, but an unpredictable branch per candidate costs more (the
+        rates pass ran ~1.6x faster this way at 80k particles).
+        """
+        self._for_each(i, position, pair, acc, True)
+
+    @ti.func
+    def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template()):
         xi = position[i]
         ci = self.cell_coordinates(xi)
         nx = self.cells[0]
@@ -177,7 +197,7 @@ class CellList:
                 begin = self.start[self.linear_index(row)]
                 row[0] = hi
                 end = self.start[self.linear_index(row) + 1]
-                self._scan_range(i, shifted, begin, end, position, pair, acc)
+                self._scan_range(i, shifted, begin, end, position, pair, acc, every)
                 if ti.static(self.periodic[0]):
                     # The one x-cell across the seam, if the stencil reaches it.
                     wrapped = -1
@@ -191,7 +211,7 @@ class CellList:
                     if wrapped >= 0:
                         row[0] = wrapped
                         cell = self.linear_index(row)
-                        self._scan_range(i, image, self.start[cell], self.start[cell + 1], position, pair, acc)
+                        self._scan_range(i, image, self.start[cell], self.start[cell + 1], position, pair, acc, every)
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func

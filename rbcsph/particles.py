@@ -57,6 +57,8 @@ FIELDS = (
     FieldSpec("acceleration", "m/s^2", "vector", permuted=False, doc="dv_a/dt"),
     FieldSpec("entropy_rate", "W/K", permuted=False, doc="dS_a/dt"),
     FieldSpec("heat_flux", "W/m^2", "vector", permuted=False, checkpointed=False, doc="q_a of the two-step form"),
+    FieldSpec("wall_neighbours", "1", dtype="int", permuted=False, checkpointed=False,
+              doc="fluid: wall particles within the support, from the density pass (0: branch-free rates loop)"),
     # Full-step predictions v* = v^(n+1/2) + dt/2 a^n, S* = S^(n+1/2) + dt/2 dS/dt^n at
     # which the rates are evaluated (second order with dissipation; see integrator).
     FieldSpec("velocity_predicted", "m/s", "vector", checkpointed=False, doc="v* for the rates"),

@@ -140,19 +140,25 @@ class Physics:
     # -- density (1.21) and equation of state ------------------------------------------
     @ti.func
     def density_pair(self, i, j, r_ij, r2, acc: ti.template()):
-        acc[0] += self.particles.mass[j] * self.kernel.value(ti.sqrt(r2))
+        """Branch-free, for every stencil candidate: W is 0 beyond the support."""
+        p = self.particles
+        acc[0] += p.mass[j] * self.kernel.value(ti.sqrt(r2))
+        near_wall = p.kind[j] != FLUID and r2 < self.cells.support * self.cells.support
+        acc[1] += ti.select(near_wall, 1.0, 0.0)
 
     @ti.kernel
     def update_density_and_state(self):
         """rho_a = sum_b m_b W_ab over fluid and wall neighbours (1.21), then
         p, T, c from the EOS and mu, lambda from the transport model. Wall
-        particles keep the density, pressure and temperature they were given."""
+        particles keep the density, pressure and temperature they were given.
+        Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
         p = self.particles
         for i in range(p.count):
             if p.kind[i] == FLUID:
-                acc = ti.Vector([0.0])
-                self.cells.for_each_neighbour(i, p.position, self.density_pair, acc)
+                acc = ti.Vector([0.0, 0.0])
+                self.cells.for_each_candidate(i, p.position, self.density_pair, acc)
                 rho = acc[0]
+                p.wall_neighbours[i] = ti.cast(acc[1], ti.i32)
                 s = p.entropy_predicted[i] / p.mass[i]
                 temperature = self.eos.temperature(rho, s)
                 p.density[i] = rho
@@ -214,41 +220,63 @@ class Physics:
 
     @ti.func
     def rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
-        """acc[:dim] += dv_a/dt contributions [m/s^2], acc[dim] += T_a dS_a/dt [W]."""
+        """acc[:dim] += dv_a/dt contributions [m/s^2], acc[dim] += T_a dS_a/dt [W];
+        any kinds, j within the support."""
         p = self.particles
         fluid_i = p.kind[i] == FLUID
         fluid_j = p.kind[j] == FLUID
         if r2 > 0.0 and (fluid_i or fluid_j):
             w = self.kernel.derivative_over_r(ti.sqrt(r2))  # W'_ab / r_ab <= 0
-            volume_i, volume_j = p.volume[i], p.volume[j]
-            beta = 1.0  # wall image factor, symmetric in the pair
+            self._rates_terms(i, j, r_ij, r2, w, fluid_i, fluid_j, acc, True)
+
+    @ti.func
+    def fluid_rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
+        """rates_pair for a fluid particle without wall neighbours, branch-free for
+        every stencil candidate (for_each_candidate): every term carries W', which
+        is 0 beyond the support and set to 0 for r2 == 0 as rates_pair skips it."""
+        w = ti.select(r2 > 0.0, self.kernel.derivative_over_r(ti.sqrt(r2)), 0.0)
+        self._rates_terms(i, j, r_ij, r2, w, True, True, acc, False)
+
+    @ti.func
+    def _rates_terms(self, i, j, r_ij, r2, w, fluid_i, fluid_j, acc: ti.template(), walls: ti.template()):
+        """The pair terms of the rates; ``walls`` (static) False drops every wall branch."""
+        p = self.particles
+        volume_i, volume_j = p.volume[i], p.volume[j]
+        beta = 1.0  # wall image factor, symmetric in the pair
+        if ti.static(walls):
             if not fluid_j:
                 beta = self.wall_factor(i, j)
             elif not fluid_i:
                 beta = self.wall_factor(j, i)
-            # Entropic pressure force (1.32) per unit mass: -m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
-            force = ti.Vector.zero(float, self.dim)
-            if ti.static(self.options.pressure_force):
-                force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
-            if ti.static(self.options.artificial_pressure > 0.0):
-                force += self.artificial_pressure_pair(i, j, r_ij, r2, w)
-            if ti.static(self.options.lennard_jones_strength > 0.0):
-                if fluid_i and not fluid_j:
-                    force += self.lennard_jones_pair(r_ij, r2)
-            heat = 0.0
-            if ti.static(self.options.viscosity):
-                force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta)
-                force += force_v
+        # Entropic pressure force (1.32) per unit mass: -m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
+        force = ti.Vector.zero(float, self.dim)
+        if ti.static(self.options.pressure_force):
+            force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
+        if ti.static(self.options.artificial_pressure > 0.0):
+            force += self.artificial_pressure_pair(i, j, r_ij, r2, w)
+        if ti.static(walls and self.options.lennard_jones_strength > 0.0):
+            if fluid_i and not fluid_j:
+                force += self.lennard_jones_pair(r_ij, r2)
+        heat = 0.0
+        if ti.static(self.options.viscosity):
+            force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta, walls)
+            force += force_v
+            if ti.static(walls):
                 if fluid_i:
                     heat += heat_v
-            if ti.static(self.options.conduction == "pairwise"):
-                heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j)
-            if ti.static(self.options.conduction == "two_step"):
-                if p.kind[i] != ADIABATIC_WALL and p.kind[j] != ADIABATIC_WALL:
-                    heat -= volume_i * volume_j * (p.heat_flux[i] + p.heat_flux[j]).dot(r_ij) * w
-            for d in ti.static(range(self.dim)):
-                acc[d] += force[d]
-            acc[self.dim] += heat
+            else:
+                heat += heat_v
+        if ti.static(self.options.conduction == "pairwise"):
+            heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j)
+        if ti.static(self.options.conduction == "two_step"):
+            conducting = True
+            if ti.static(walls):
+                conducting = p.kind[i] != ADIABATIC_WALL and p.kind[j] != ADIABATIC_WALL
+            if conducting:
+                heat -= volume_i * volume_j * (p.heat_flux[i] + p.heat_flux[j]).dot(r_ij) * w
+        for d in ti.static(range(self.dim)):
+            acc[d] += force[d]
+        acc[self.dim] += heat
 
     @ti.func
     def artificial_pressure_pair(self, i, j, r_ij, r2, w):
@@ -271,7 +299,7 @@ class Physics:
         return force
 
     @ti.func
-    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j, beta):
+    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j, beta, walls: ti.template()):
         """Central-force viscosity (Espanol-Revenga; physics.md §3).
 
         F_a = 2(d+2) mu V_a V_b ((v_a - v_b).e) e W'/r, and the heat
@@ -286,10 +314,12 @@ class Physics:
         v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
         projection = v_ij.dot(r_ij)
         # half = (d+2) mu V_a V_b (v_ab . r) W'/r^3; returned force per unit mass (/ m_a).
-        common = self.viscous_factor * mu * volume_j * projection * w / r2
+        # (r2 == 0 only reaches here from fluid_rates_pair, with w = 0.)
+        common = self.viscous_factor * mu * volume_j * projection * w / ti.select(r2 > 0.0, r2, 1.0)
         heat = -common * volume_i * projection
-        if p.kind[j] != FLUID:
-            heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
+        if ti.static(walls):
+            if p.kind[j] != FLUID:
+                heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
         return (2.0 * common * volume_i / p.mass[i]) * r_ij, heat
 
     @ti.func
@@ -300,11 +330,9 @@ class Physics:
         p = self.particles
         lambda_i, lambda_j = p.conductivity[i], p.conductivity[j]
         lambda_sum = lambda_i + lambda_j
-        heat = 0.0
-        if lambda_sum > 0.0:
-            lambda_ij = 2.0 * lambda_i * lambda_j / lambda_sum
-            heat = 2.0 * lambda_ij * volume_i * volume_j * (p.temperature[i] - p.temperature[j]) * w
-        return heat
+        # Branch-free: lambda_ij = 0 when both are 0 (lambda >= 0).
+        lambda_ij = 2.0 * lambda_i * lambda_j / ti.select(lambda_sum > 0.0, lambda_sum, 1.0)
+        return 2.0 * lambda_ij * volume_i * volume_j * (p.temperature[i] - p.temperature[j]) * w
 
     @ti.kernel
     def update_rates(self):
@@ -312,7 +340,12 @@ class Physics:
         p = self.particles
         for i in range(p.count):
             acc = ti.Vector.zero(float, self.dim + 1)
-            self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
+            # Most fluid particles see no wall: the vectorisable loop (needs the
+            # wall counts of update_density_and_state, which always runs first).
+            if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
+                self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc)
+            else:
+                self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
             acceleration = ti.Vector.zero(float, self.dim)
             if p.kind[i] == FLUID:
                 for d in ti.static(range(self.dim)):
