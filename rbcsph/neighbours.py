@@ -1,12 +1,13 @@
 """Cell lists (grid hashing) for the SPH pair loops.
 
-Particles are binned into cells of edge >= the kernel support with a counting
-sort (count, exclusive prefix sum, scatter) and the particle arrays are then
-permuted into cell order, so that the particles of cell c are the contiguous
+Particles are binned into cells of edge >= the kernel support (>= support/k
+along x, see below) with a counting sort (count, exclusive prefix sum,
+scatter) and the particle arrays are then permuted into cell order, so that the particles of cell c are the contiguous
 index range [start[c], start[c+1]). Cell ids are row-major with x fastest, so
-the three x-neighbouring cells of a row form one contiguous range
-(performance.md A.3, E.3). There is no per-particle neighbour capacity that
-could overflow.
+the x-neighbouring cells of a row form one contiguous range (performance.md
+A.3, E.3). Cells are a fraction 1/k of the support along x (x_subdivision),
+which narrows each row range from 3 to (2k+1)/k supports. There is no
+per-particle neighbour capacity that could overflow.
 
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
@@ -18,6 +19,9 @@ import math
 
 import numpy as np
 import taichi as ti
+
+#: Default CellList x_subdivision (measured in docs/performance.md).
+X_SUBDIVISION = 4
 
 
 @ti.data_oriented
@@ -35,12 +39,17 @@ class CellList:
         one support radius outside).
     periodic : sequence of bool
     support : float
-        Kernel support radius 2h [m]; cells are at least this large.
+        Kernel support radius 2h [m]; cells are at least this large along y (and z).
     capacity : int
         Number of particles.
+    x_subdivision : int
+        Cells along x are at least support / x_subdivision wide and the stencil
+        reaches x_subdivision cells either side: still one contiguous index
+        range per row, but (2k+1)/k instead of 3 supports wide, so fewer
+        candidates outside the support (the passes cost per candidate).
     """
 
-    def __init__(self, dim, lower, upper, periodic, support, capacity):
+    def __init__(self, dim, lower, upper, periodic, support, capacity, x_subdivision=X_SUBDIVISION):
         if dim not in (2, 3):
             raise ValueError(f"cell lists support dim 2 or 3, got {dim}")
         self.dim = dim
@@ -58,7 +67,14 @@ class CellList:
                     f"periodic axis {axis} is {self.length[axis]:.4g} m long, less than three "
                     f"kernel supports ({3 * self.support:.4g} m): make the box wider or h smaller"
                 )
+        self.x_reach = int(x_subdivision)
+        if self.x_reach < 1:
+            raise ValueError(f"x_subdivision must be >= 1, got {x_subdivision}")
+        # Along x, cells of >= support / k: a periodic x then has >= 3k >= 2k + 1 cells,
+        # so the stencil never meets itself across the seam.
+        self.cells = (max(1, math.floor(self.length[0] * self.x_reach / self.support)),) + self.cells[1:]
         self.cell_size = tuple(length / n for length, n in zip(self.length, self.cells))
+        self._cell_reach = [(-self.x_reach, self.x_reach + 1)] + [(-1, 2)] * (dim - 1)  # for neighbour_table
         self.cell_count = int(np.prod(self.cells))
         self.capacity = capacity
         self.start = ti.field(ti.i32, self.cell_count + 1)
@@ -191,27 +207,31 @@ class CellList:
                     valid = False
                 row[d] = c
             if valid:
-                lo = ti.max(ci[0] - 1, 0)
-                hi = ti.min(ci[0] + 1, nx - 1)
-                row[0] = lo
-                begin = self.start[self.linear_index(row)]
-                row[0] = hi
-                end = self.start[self.linear_index(row) + 1]
-                self._scan_range(i, shifted, begin, end, position, pair, acc, every)
+                # x is the fastest index: cells lo..hi of this row are one index range.
+                lo = ci[0] - self.x_reach
+                hi = ci[0] + self.x_reach
+                row[0] = ti.max(lo, 0)
+                first_cell = self.linear_index(row)
+                end_cell = first_cell + ti.min(hi, nx - 1) - row[0] + 1
+                self._scan_range(i, shifted, self.start[first_cell], self.start[end_cell], position, pair, acc, every)
                 if ti.static(self.periodic[0]):
-                    # The one x-cell across the seam, if the stencil reaches it.
-                    wrapped = -1
+                    # The x-cells across the seam, if the stencil reaches them.
+                    seam_first = 0
+                    seam_count = 0
                     image = shifted
-                    if ci[0] == 0:
-                        wrapped = nx - 1
+                    if lo < 0:
+                        seam_first = lo + nx
+                        seam_count = -lo
                         image[0] += self.length[0]
-                    elif ci[0] == nx - 1:
-                        wrapped = 0
+                    elif hi >= nx:
+                        seam_count = hi - nx + 1
                         image[0] -= self.length[0]
-                    if wrapped >= 0:
-                        row[0] = wrapped
+                    if seam_count > 0:
+                        row[0] = seam_first
                         cell = self.linear_index(row)
-                        self._scan_range(i, image, self.start[cell], self.start[cell + 1], position, pair, acc, every)
+                        begin = self.start[cell]
+                        end = self.start[cell + seam_count]
+                        self._scan_range(i, image, begin, end, position, pair, acc, every)
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func
@@ -247,8 +267,8 @@ class CellList:
             xi = position[i]
             n = 0
             ci = self.cell_coordinates(xi)
-            # Straightforward 3^d cell scan, independent of the row-range logic above.
-            for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+            # Straightforward cell-by-cell scan, independent of the row-range logic above.
+            for offset in ti.static(ti.grouped(ti.ndrange(*self._cell_reach))):
                 c = ci + offset
                 valid = True
                 for d in ti.static(range(self.dim)):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rbcsph.geometry import jitter, periodic_lattice
-from rbcsph.neighbours import CellList
+from rbcsph.neighbours import X_SUBDIVISION, CellList
 from rbcsph.particles import ParticleSet
 
 COUNT = 600
@@ -49,11 +49,13 @@ CONFIGURATIONS = [
 ]
 
 
+@pytest.mark.parametrize("x_subdivision", [1, X_SUBDIVISION])
 @pytest.mark.parametrize("dim, lower, upper, periodic", CONFIGURATIONS)
-def test_cell_list_equals_brute_force(dim, lower, upper, periodic):
+def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision):
     particles = ParticleSet(dim, COUNT)
-    cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT)
-    assert all(size >= SUPPORT for size in cells.cell_size)
+    cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT, x_subdivision)
+    assert cells.cell_size[0] * x_subdivision >= SUPPORT
+    assert all(size >= SUPPORT for size in cells.cell_size[1:])
     for name, position in arrangements(dim, lower, upper, np.asarray(cells.cell_size), seed=dim):
         particles.set("position", position)
         particles.set("identity", np.arange(COUNT))
