@@ -189,49 +189,65 @@ class CellList:
     def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template()):
         xi = position[i]
         ci = self.cell_coordinates(xi)
-        nx = self.cells[0]
-        for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
-            row = ci
-            shifted = xi  # x_i moved by the period where the row wraps
-            valid = True
-            for d in ti.static(range(1, self.dim)):
-                c = ci[d] + offset[d - 1]
-                if ti.static(self.periodic[d]):
-                    if c < 0:
-                        c += self.cells[d]
-                        shifted[d] += self.length[d]
-                    elif c >= self.cells[d]:
-                        c -= self.cells[d]
-                        shifted[d] -= self.length[d]
-                elif c < 0 or c >= self.cells[d]:
-                    valid = False
-                row[d] = c
+        # Runtime loops over rows and row parts, not ti.static ones: the pair code
+        # is then compiled once per pass instead of once per row and part
+        # (18 times in 3-D), which dominated the compile time.
+        for row_code in range(3 ** (self.dim - 1)):
+            row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
-                # x is the fastest index: cells lo..hi of this row are one index range.
-                lo = ci[0] - self.x_reach
-                hi = ci[0] + self.x_reach
-                row[0] = ti.max(lo, 0)
-                first_cell = self.linear_index(row)
-                end_cell = first_cell + ti.min(hi, nx - 1) - row[0] + 1
-                self._scan_range(i, shifted, self.start[first_cell], self.start[end_cell], position, pair, acc, every)
-                if ti.static(self.periodic[0]):
-                    # The x-cells across the seam, if the stencil reaches them.
-                    seam_first = 0
-                    seam_count = 0
-                    image = shifted
-                    if lo < 0:
-                        seam_first = lo + nx
-                        seam_count = -lo
-                        image[0] += self.length[0]
-                    elif hi >= nx:
-                        seam_count = hi - nx + 1
-                        image[0] -= self.length[0]
-                    if seam_count > 0:
-                        row[0] = seam_first
-                        cell = self.linear_index(row)
-                        begin = self.start[cell]
-                        end = self.start[cell + seam_count]
-                        self._scan_range(i, image, begin, end, position, pair, acc, every)
+                for part in range(2 if ti.static(self.periodic[0]) else 1):
+                    begin, end, image = self._row_part(ci[0], row, shifted, part)
+                    self._scan_range(i, image, begin, end, position, pair, acc, every)
+
+    @ti.func
+    def _stencil_row(self, ci, xi, row_code):
+        """Cell coordinates of stencil row ``row_code`` (base-3 digits: offsets -1..1
+        along y, z), x_i shifted by the period where the row wraps, and whether the
+        row lies inside the box."""
+        row = ci
+        shifted = xi
+        valid = True
+        code = row_code
+        for d in ti.static(range(1, self.dim)):
+            c = ci[d] + code % 3 - 1
+            code //= 3
+            if ti.static(self.periodic[d]):
+                if c < 0:
+                    c += self.cells[d]
+                    shifted[d] += self.length[d]
+                elif c >= self.cells[d]:
+                    c -= self.cells[d]
+                    shifted[d] -= self.length[d]
+            elif c < 0 or c >= self.cells[d]:
+                valid = False
+            row[d] = c
+        return row, shifted, valid
+
+    @ti.func
+    def _row_part(self, cx, row, shifted, part):
+        """Particle range [begin, end) of a stencil row and the x_i image to use:
+        part 0 the cells inside the box, part 1 those across a periodic x seam
+        (empty if the stencil does not reach it). x is the fastest cell index,
+        so cells lo..hi of a row are one index range."""
+        nx = self.cells[0]
+        lo = cx - self.x_reach
+        hi = cx + self.x_reach
+        first = ti.max(lo, 0)
+        count = ti.min(hi, nx - 1) - first + 1
+        image = shifted
+        if part == 1:
+            first = 0
+            count = 0
+            if lo < 0:
+                first = lo + nx
+                count = -lo
+                image[0] += self.length[0]
+            elif hi >= nx:
+                count = hi - nx + 1
+                image[0] -= self.length[0]
+        row[0] = first
+        cell = self.linear_index(row)
+        return self.start[cell], self.start[cell + count], image
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func
@@ -268,7 +284,7 @@ class CellList:
             n = 0
             ci = self.cell_coordinates(xi)
             # Straightforward cell-by-cell scan, independent of the row-range logic above.
-            for offset in ti.static(ti.grouped(ti.ndrange(*self._cell_reach))):
+            for offset in ti.grouped(ti.ndrange(*self._cell_reach)):
                 c = ci + offset
                 valid = True
                 for d in ti.static(range(self.dim)):
