@@ -56,6 +56,7 @@ class TimeStepLimits:
 
 
 CONSTRAINTS = ("acoustic", "viscous", "heat", "force", "fixed", "max_dt")
+EXTREMA_BLOCK = 1024  # particles per partial reduction of the time-step extrema
 
 
 @ti.data_oriented
@@ -76,8 +77,10 @@ class VelocityVerlet:
         self.eos = eos
         self.h = float(smoothing_length)
         self.limits = limits
-        # [max |v|, max c, max |a|, min rho/mu, min rho c_V/lambda]
-        self._extrema = ti.field(float, 5)
+        # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda], per block and in all
+        self._blocks = -(-particles.count // EXTREMA_BLOCK)
+        self._block_extrema = ti.Vector.field(5, float, self._blocks)
+        self._extrema = ti.Vector.field(5, float, ())
 
     @ti.kernel
     def kick_drift(self, dt: float):
@@ -107,26 +110,43 @@ class VelocityVerlet:
 
     @ti.kernel
     def _reduce_extrema(self) -> ti.types.vector(5, float):
+        # Extrema per block of particles, then over the blocks: max/min are exact
+        # and order independent, so dt is reproducible, and no particle pays an
+        # atomic compare-exchange (5 per particle cost ~2.5 ms at 80k particles).
+        # Speeds and accelerations are compared squared; the sqrt of the maximum
+        # is the maximum of the sqrts (sqrt is monotonic and correctly rounded).
         p = self.particles
-        self._extrema[0] = 0.0
-        self._extrema[1] = 0.0
-        self._extrema[2] = 0.0
-        self._extrema[3] = 1e300
-        self._extrema[4] = 1e300
-        # max/min are exact and order independent, so dt is reproducible.
-        for i in range(p.count):
-            if p.kind[i] == FLUID:
-                rho = p.density[i]
-                ti.atomic_max(self._extrema[0], p.velocity[i].norm())
-                ti.atomic_max(self._extrema[1], p.sound_speed[i])
-                ti.atomic_max(self._extrema[2], p.acceleration[i].norm())
-                if p.viscosity[i] > 0.0:
-                    ti.atomic_min(self._extrema[3], rho / p.viscosity[i])
-                if p.conductivity[i] > 0.0:
-                    heat_capacity = self.eos.heat_capacity_v(rho, p.entropy[i] / p.mass[i])
-                    ti.atomic_min(self._extrema[4], rho * heat_capacity / p.conductivity[i])
+        for block in range(self._blocks):
+            e = ti.Vector([0.0, 0.0, 0.0, 1e300, 1e300])
+            for i in range(block * EXTREMA_BLOCK, ti.min((block + 1) * EXTREMA_BLOCK, p.count)):
+                if p.kind[i] == FLUID:
+                    rho = p.density[i]
+                    e[0] = ti.max(e[0], p.velocity[i].norm_sqr())
+                    e[1] = ti.max(e[1], p.sound_speed[i])
+                    e[2] = ti.max(e[2], p.acceleration[i].norm_sqr())
+                    if p.viscosity[i] > 0.0:
+                        e[3] = ti.min(e[3], rho / p.viscosity[i])
+                    if p.conductivity[i] > 0.0:
+                        heat_capacity = self.eos.heat_capacity_v(rho, p.entropy[i] / p.mass[i])
+                        e[4] = ti.min(e[4], rho * heat_capacity / p.conductivity[i])
+            self._block_extrema[block] = e
+        ti.loop_config(serialize=True)
+        for block in range(self._blocks):
+            e = self._block_extrema[block]
+            if block == 0:
+                self._extrema[None] = e
+            else:
+                total = self._extrema[None]
+                for k in ti.static(range(3)):
+                    total[k] = ti.max(total[k], e[k])
+                for k in ti.static(range(3, 5)):
+                    total[k] = ti.min(total[k], e[k])
+                self._extrema[None] = total
+        result = self._extrema[None]
+        result[0] = ti.sqrt(result[0])
+        result[2] = ti.sqrt(result[2])
         # Returned by value: cheaper than a to_numpy() of the field every step.
-        return ti.Vector([self._extrema[k] for k in ti.static(range(5))])
+        return result
 
     def extrema(self) -> dict[str, float]:
         """Max speed, sound speed and acceleration and the diffusive ratios over the fluid."""
