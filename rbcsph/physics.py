@@ -258,8 +258,9 @@ class Physics:
             if fluid_i and not fluid_j:
                 force += self.lennard_jones_pair(r_ij, r2)
         heat = 0.0
+        inv_r2, inv_lambda_sum = self._pair_reciprocals(i, j, r2)
         if ti.static(self.options.viscosity):
-            force_v, heat_v = self.viscous_pair(i, j, r_ij, r2, w, volume_i, volume_j, beta, walls)
+            force_v, heat_v = self.viscous_pair(i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls)
             force += force_v
             if ti.static(walls):
                 if fluid_i:
@@ -267,7 +268,7 @@ class Physics:
             else:
                 heat += heat_v
         if ti.static(self.options.conduction == "pairwise"):
-            heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j)
+            heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j, inv_lambda_sum)
         if ti.static(self.options.conduction == "two_step"):
             conducting = True
             if ti.static(walls):
@@ -277,6 +278,20 @@ class Physics:
         for d in ti.static(range(self.dim)):
             acc[d] += force[d]
         acc[self.dim] += heat
+
+    @ti.func
+    def _pair_reciprocals(self, i, j, r2):
+        """1/r^2 and 1/(lambda_a + lambda_b) from one division (division and sqrt
+        bound the vectorised rates loop); a zero r2 or lambda sum stands in as 1
+        (the terms are 0 there)."""
+        p = self.particles
+        r2_safe = ti.select(r2 > 0.0, r2, 1.0)
+        lambda_sum = 1.0
+        if ti.static(self.options.conduction == "pairwise"):
+            lambda_sum = p.conductivity[i] + p.conductivity[j]
+            lambda_sum = ti.select(lambda_sum > 0.0, lambda_sum, 1.0)
+        inverse = 1.0 / (r2_safe * lambda_sum)
+        return lambda_sum * inverse, r2_safe * inverse
 
     @ti.func
     def artificial_pressure_pair(self, i, j, r_ij, r2, w):
@@ -299,7 +314,7 @@ class Physics:
         return force
 
     @ti.func
-    def viscous_pair(self, i, j, r_ij, r2, w, volume_i, volume_j, beta, walls: ti.template()):
+    def viscous_pair(self, i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls: ti.template()):
         """Central-force viscosity (Espanol-Revenga; physics.md §3).
 
         F_a = 2(d+2) mu V_a V_b ((v_a - v_b).e) e W'/r, and the heat
@@ -314,24 +329,21 @@ class Physics:
         v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
         projection = v_ij.dot(r_ij)
         # half = (d+2) mu V_a V_b (v_ab . r) W'/r^3; returned force per unit mass (/ m_a).
-        # (r2 == 0 only reaches here from fluid_rates_pair, with w = 0.)
-        common = self.viscous_factor * mu * volume_j * projection * w / ti.select(r2 > 0.0, r2, 1.0)
+        common = self.viscous_factor * mu * volume_j * projection * w * inv_r2
         heat = -common * volume_i * projection
         if ti.static(walls):
             if p.kind[j] != FLUID:
                 heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
-        return (2.0 * common * volume_i / p.mass[i]) * r_ij, heat
+        # V_a / m_a bracketed: the same for every j, so computed once per particle.
+        return (2.0 * common * (volume_i / p.mass[i])) * r_ij, heat
 
     @ti.func
-    def conduction_pair(self, i, j, w, volume_i, volume_j):
+    def conduction_pair(self, i, j, w, volume_i, volume_j, inv_lambda_sum):
         """One-step Fourier conduction: T_a dS_a/dt = sum_b 2 lambda_ab V_a V_b (T_a - T_b) W'/r,
         lambda_ab the harmonic mean (physics.md §3); the caller multiplies by the wall
         image factor. Zero against adiabatic walls (lambda = 0)."""
         p = self.particles
-        lambda_i, lambda_j = p.conductivity[i], p.conductivity[j]
-        lambda_sum = lambda_i + lambda_j
-        # Branch-free: lambda_ij = 0 when both are 0 (lambda >= 0).
-        lambda_ij = 2.0 * lambda_i * lambda_j / ti.select(lambda_sum > 0.0, lambda_sum, 1.0)
+        lambda_ij = 2.0 * p.conductivity[i] * p.conductivity[j] * inv_lambda_sum
         return 2.0 * lambda_ij * volume_i * volume_j * (p.temperature[i] - p.temperature[j]) * w
 
     @ti.kernel
