@@ -1,12 +1,13 @@
 """Cell lists (grid hashing) for the SPH pair loops.
 
-Particles are binned into cells of edge >= the kernel support with a counting
-sort (count, exclusive prefix sum, scatter) and the particle arrays are then
-permuted into cell order, so that the particles of cell c are the contiguous
+Particles are binned into cells of edge >= the kernel support (>= support/k
+along x, see below) with a counting sort (count, exclusive prefix sum,
+scatter) and the particle arrays are then permuted into cell order, so that the particles of cell c are the contiguous
 index range [start[c], start[c+1]). Cell ids are row-major with x fastest, so
-the three x-neighbouring cells of a row form one contiguous range
-(performance.md A.3, E.3). There is no per-particle neighbour capacity that
-could overflow.
+the x-neighbouring cells of a row form one contiguous range (performance.md
+A.3, E.3). Cells are a fraction 1/k of the support along x (x_subdivision),
+which narrows each row range from 3 to (2k+1)/k supports. There is no
+per-particle neighbour capacity that could overflow.
 
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
@@ -18,6 +19,9 @@ import math
 
 import numpy as np
 import taichi as ti
+
+#: Default CellList x_subdivision (measured in docs/performance.md).
+X_SUBDIVISION = 4
 
 
 @ti.data_oriented
@@ -35,12 +39,17 @@ class CellList:
         one support radius outside).
     periodic : sequence of bool
     support : float
-        Kernel support radius 2h [m]; cells are at least this large.
+        Kernel support radius 2h [m]; cells are at least this large along y (and z).
     capacity : int
         Number of particles.
+    x_subdivision : int
+        Cells along x are at least support / x_subdivision wide and the stencil
+        reaches x_subdivision cells either side: still one contiguous index
+        range per row, but (2k+1)/k instead of 3 supports wide, so fewer
+        candidates outside the support (the passes cost per candidate).
     """
 
-    def __init__(self, dim, lower, upper, periodic, support, capacity):
+    def __init__(self, dim, lower, upper, periodic, support, capacity, x_subdivision=X_SUBDIVISION):
         if dim not in (2, 3):
             raise ValueError(f"cell lists support dim 2 or 3, got {dim}")
         self.dim = dim
@@ -58,7 +67,14 @@ class CellList:
                     f"periodic axis {axis} is {self.length[axis]:.4g} m long, less than three "
                     f"kernel supports ({3 * self.support:.4g} m): make the box wider or h smaller"
                 )
+        self.x_reach = int(x_subdivision)
+        if self.x_reach < 1:
+            raise ValueError(f"x_subdivision must be >= 1, got {x_subdivision}")
+        # Along x, cells of >= support / k: a periodic x then has >= 3k >= 2k + 1 cells,
+        # so the stencil never meets itself across the seam.
+        self.cells = (max(1, math.floor(self.length[0] * self.x_reach / self.support)),) + self.cells[1:]
         self.cell_size = tuple(length / n for length, n in zip(self.length, self.cells))
+        self._cell_reach = [(-self.x_reach, self.x_reach + 1)] + [(-1, 2)] * (dim - 1)  # for neighbour_table
         self.cell_count = int(np.prod(self.cells))
         self.capacity = capacity
         self.start = ti.field(ti.i32, self.cell_count + 1)
@@ -133,13 +149,16 @@ class CellList:
 
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
-    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template()):
+    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                    every: ti.template()):
         # ``xi`` already carries the periodic image shift of this range, so the
         # inner loop needs no minimum-image arithmetic.
         for j in range(begin, end):
             r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
-            if r2 < self.support * self.support:
+            if ti.static(every):
+                pair(i, j, r_ij, r2, acc)
+            elif r2 < self.support * self.support:
                 pair(i, j, r_ij, r2, acc)
 
     @ti.func
@@ -151,47 +170,84 @@ class CellList:
 
         Valid only after :meth:`build` (particles in cell order).
         """
+        self._for_each(i, position, pair, acc, False)
+
+    @ti.func
+    def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
+        """As :meth:`for_each_neighbour`, but ``pair`` is called for every particle
+        of the cell stencil, also beyond the support (r2 >= support^2), and must
+        add exactly zero there (the kernel functions are zero there).
+
+        Without the support test, a branch-free ``pair`` lets LLVM vectorise the
+        inner loop: about 3x fewer pairs are inside the support than in the
+        stencil, but an unpredictable branch per candidate costs more (the
+        rates pass ran ~1.6x faster this way at 80k particles).
+        """
+        self._for_each(i, position, pair, acc, True)
+
+    @ti.func
+    def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template()):
         xi = position[i]
         ci = self.cell_coordinates(xi)
-        nx = self.cells[0]
-        for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
-            row = ci
-            shifted = xi  # x_i moved by the period where the row wraps
-            valid = True
-            for d in ti.static(range(1, self.dim)):
-                c = ci[d] + offset[d - 1]
-                if ti.static(self.periodic[d]):
-                    if c < 0:
-                        c += self.cells[d]
-                        shifted[d] += self.length[d]
-                    elif c >= self.cells[d]:
-                        c -= self.cells[d]
-                        shifted[d] -= self.length[d]
-                elif c < 0 or c >= self.cells[d]:
-                    valid = False
-                row[d] = c
+        # Runtime loops over rows and row parts, not ti.static ones: the pair code
+        # is then compiled once per pass instead of once per row and part
+        # (18 times in 3-D), which dominated the compile time.
+        for row_code in range(3 ** (self.dim - 1)):
+            row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
-                lo = ti.max(ci[0] - 1, 0)
-                hi = ti.min(ci[0] + 1, nx - 1)
-                row[0] = lo
-                begin = self.start[self.linear_index(row)]
-                row[0] = hi
-                end = self.start[self.linear_index(row) + 1]
-                self._scan_range(i, shifted, begin, end, position, pair, acc)
-                if ti.static(self.periodic[0]):
-                    # The one x-cell across the seam, if the stencil reaches it.
-                    wrapped = -1
-                    image = shifted
-                    if ci[0] == 0:
-                        wrapped = nx - 1
-                        image[0] += self.length[0]
-                    elif ci[0] == nx - 1:
-                        wrapped = 0
-                        image[0] -= self.length[0]
-                    if wrapped >= 0:
-                        row[0] = wrapped
-                        cell = self.linear_index(row)
-                        self._scan_range(i, image, self.start[cell], self.start[cell + 1], position, pair, acc)
+                for part in range(2 if ti.static(self.periodic[0]) else 1):
+                    begin, end, image = self._row_part(ci[0], row, shifted, part)
+                    self._scan_range(i, image, begin, end, position, pair, acc, every)
+
+    @ti.func
+    def _stencil_row(self, ci, xi, row_code):
+        """Cell coordinates of stencil row ``row_code`` (base-3 digits: offsets -1..1
+        along y, z), x_i shifted by the period where the row wraps, and whether the
+        row lies inside the box."""
+        row = ci
+        shifted = xi
+        valid = True
+        code = row_code
+        for d in ti.static(range(1, self.dim)):
+            c = ci[d] + code % 3 - 1
+            code //= 3
+            if ti.static(self.periodic[d]):
+                if c < 0:
+                    c += self.cells[d]
+                    shifted[d] += self.length[d]
+                elif c >= self.cells[d]:
+                    c -= self.cells[d]
+                    shifted[d] -= self.length[d]
+            elif c < 0 or c >= self.cells[d]:
+                valid = False
+            row[d] = c
+        return row, shifted, valid
+
+    @ti.func
+    def _row_part(self, cx, row, shifted, part):
+        """Particle range [begin, end) of a stencil row and the x_i image to use:
+        part 0 the cells inside the box, part 1 those across a periodic x seam
+        (empty if the stencil does not reach it). x is the fastest cell index,
+        so cells lo..hi of a row are one index range."""
+        nx = self.cells[0]
+        lo = cx - self.x_reach
+        hi = cx + self.x_reach
+        first = ti.max(lo, 0)
+        count = ti.min(hi, nx - 1) - first + 1
+        image = shifted
+        if part == 1:
+            first = 0
+            count = 0
+            if lo < 0:
+                first = lo + nx
+                count = -lo
+                image[0] += self.length[0]
+            elif hi >= nx:
+                count = hi - nx + 1
+                image[0] -= self.length[0]
+        row[0] = first
+        cell = self.linear_index(row)
+        return self.start[cell], self.start[cell + count], image
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func
@@ -227,8 +283,8 @@ class CellList:
             xi = position[i]
             n = 0
             ci = self.cell_coordinates(xi)
-            # Straightforward 3^d cell scan, independent of the row-range logic above.
-            for offset in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+            # Straightforward cell-by-cell scan, independent of the row-range logic above.
+            for offset in ti.grouped(ti.ndrange(*self._cell_reach)):
                 c = ci + offset
                 valid = True
                 for d in ti.static(range(self.dim)):
