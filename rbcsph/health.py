@@ -77,7 +77,8 @@ def _check(simulation) -> None:
         index = int(np.flatnonzero(collapsed)[0])
         raise RunFailure("density", f"density {density[index]:.4g} kg/m^3 is outside [0.5, 2] x {reference:.4g} "
                          f"({_where(s, index)}). Likely cause: particles clumping or tearing apart (tensile "
-                         f"instability: raise numerics.background_pressure_factor) or a too-low sound speed.")  # fmt: skip
+                         f"instability: check numerics.artificial_pressure and numerics.lennard_jones) or a "
+                         f"too-low sound speed.")  # fmt: skip
     low, high = simulation.fluid.eos.temperature_range
     temperature = p.get("temperature")
     outside = fluid & ((temperature <= max(low, 0.0)) | (temperature >= high))

@@ -347,6 +347,7 @@ class Simulation:
             if resume_step is None:
                 if log_file is not None:
                     log_file.append(self.record())
+                check_state(self)  # a settling phase that blew up fails here, before any frame
                 for writer in self.writers:
                     writer(self)
                 if self.write:  # a last good state exists even if the first interval fails

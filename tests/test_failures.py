@@ -36,17 +36,22 @@ def assert_outputs_intact(directory: Path):
 
 
 def test_absurd_time_step_fails_clearly(tmp_path, capsys):
-    code, err, summary = failed_run(tmp_path, capsys, "numerics.dt=2e-3", "run.t_end=0.5")
+    # 7.6x the acoustic limit (3.3e-4 s at h/dr 2.2); at 6x (2e-3 s) the repulsive
+    # core keeps this tiny cell running to t_end.
+    code, err, summary = failed_run(tmp_path, capsys, "numerics.dt=2.5e-3", "run.t_end=0.5")
     assert code == 1
     assert "rbcsph: run failed: RunFailure:" in err and "Traceback" not in err
     assert "exceeds the acoustic limit" in err and "particle" in err and "step" in err
-    assert summary["status"] == "failed" and summary["failure"] in ("escaped", "not_finite", "density")
+    assert summary["status"] == "failed" and summary["failure"] in ("escaped", "not_finite", "density", "mach")
     assert_outputs_intact(tmp_path)
 
 
 def test_too_low_sound_speed_fails_clearly(tmp_path, capsys):
+    # c = 5 U_ff (g L / c^2 = 0.8, warned at start). With the 0.5 dr repulsive core on
+    # (the default) this cell survives to t_end, so the core is off to get the blow-up.
     code, err, summary = failed_run(tmp_path, capsys, "numerics.sound_speed=0.35", "initial.amplitude=1.0",
-                                    "initial.perturbation=random", "run.t_end=1.0")  # fmt: skip
+                                    "initial.perturbation=random", "run.t_end=1.0",
+                                    "numerics.lennard_jones=false")  # fmt: skip
     assert code == 1 and "raise the sound speed" in err or "sound_speed_factor" in err
     assert summary["status"] == "failed"
     assert_outputs_intact(tmp_path)
