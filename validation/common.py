@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from rbcsph.geometry import default_smoothing_ratio
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -102,8 +102,8 @@ def analyse(run_dir: Path) -> dict:
 
 
 def table(rows) -> str:
-    lines = ["| run | L/dr | h/dr | velocity noise / rms speed | viscous dissipation, particles / smooth | "
-             "temperature noise / rms | conductive dissipation ratio |",
+    lines = [("| run | L/dr | h/dr | velocity noise / rms speed | viscous dissipation, particles / smooth | "
+              "temperature noise / rms | conductive dissipation ratio |"),
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         lines.append(f"| {r['run']} | {r['particles_per_height']} | {r['smoothing_ratio']:g} | "
