@@ -43,8 +43,9 @@ def periodic_run(rayleigh: float, resolution: int, root, smoothing_ratio: float 
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=24, help="particles per height")
+    p.add_argument("--rayleigh", type=float, nargs="+", choices=list(REFERENCE), default=list(REFERENCE))
     args = p.parse_args(argv)
-    rayleighs = (5000.0,) if args.quick else tuple(REFERENCE)
+    rayleighs = (5000.0,) if args.quick else tuple(args.rayleigh)
     resolution = 16 if args.quick else args.resolution
     runs = [periodic_run(ra, resolution, args.runs, duration_ff=30.0 if args.quick else None) for ra in rayleighs]
     started = time.perf_counter()

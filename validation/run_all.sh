@@ -1,9 +1,19 @@
 #!/usr/bin/env bash
-# Every validation study in the order of issue 5, two single-threaded cases at a time.
-# About two hours on a 2-core machine; each study skips runs that are already done.
+# Every validation study in the order of issue 5, two single-threaded cases at a time,
+# with the runs that docs/validation.md quotes. About four hours on a 2-core machine;
+# each study skips runs that are already done (pass --runs DIR through RUNS=DIR).
 set -u
 cd "$(dirname "$0")"
-for study in onset conduction heat_transport square_box convergence thesis_plumes; do
-    echo "== $study $(date +%T)"
-    python "$study.py" --workers "${WORKERS:-2}" || echo "!! $study failed"
-done
+runs=(--runs "${RUNS:-../runs/validation}")
+workers=(--workers "${WORKERS:-2}")
+run() { echo "== $* $(date +%T)"; python "$@" "${runs[@]}" "${workers[@]}" || echo "!! $1 failed"; }
+run onset.py --resolutions 16 24 32 40
+run conduction.py
+run heat_transport.py
+run heat_transport.py --resolution 32 --rayleigh 1e5
+run square_box.py
+run square_box.py --resolution 48 --rayleigh 1e6
+run convergence.py
+run thesis_plumes.py
+echo "== particle_noise.py $(date +%T)"
+python particle_noise.py --study-runs "${RUNS:-../runs/validation}"
