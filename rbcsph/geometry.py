@@ -20,10 +20,11 @@ stable at 2.0.
 It also sets the accuracy of a convecting (disordered) particle fluid, which
 no lattice test sees: at fixed h/dr the SPH error has a part that does not
 shrink with dr (the particle-noise, or discretisation, error). Measured in the
-periodic Ra = 1e4 cell (docs/validation.md, "Smoothing ratio"): Nu is 5 % low
-at h/dr = 1.7 at every L/dr from 16 to 32, 2.2 % low at 2.0 and 1.0 % low at 2.2;
-the velocity noise left over a smooth fit falls from 8-10 % to 5 % of the rms speed.
-At 2.4 a particle got through a plate. Hence the 2-D default 2.2 (stable
+periodic Ra = 1e4 cell (docs/validation.md §5): Nu is 5 % low at h/dr = 1.7 at
+every L/dr from 16 to 32; at L/dr = 24 it is 2.2 % low at 2.0, 1.2 % at 2.2 and
+0.8 % at 2.4, and the velocity noise left over a smooth fit falls from 6.6 % to
+4.7 % of the rms speed. Without the repulsive core (docs/method.md §4) a particle
+got through a plate at 2.4. Hence the 2-D default 2.2 (stable
 hexagonal lattice, ~57 neighbours); 3-D keeps 1.7 (bcc is not stable at 2.0, and
 (2.2/1.7)^3 = 2.2x the neighbours), where the convection accuracy is not validated.
 """
