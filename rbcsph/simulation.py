@@ -58,8 +58,8 @@ def clumping_warning(closest: float | None) -> str | None:
     if closest is None or not closest < CLUMPING_LIMIT:
         return None
     return (f"particles clumped: the smallest pair distance reached {closest:.2g} dr (< {CLUMPING_LIMIT} dr; "
-            f"tensile instability where the pressure is negative): raise numerics.artificial_pressure or "
-            f"numerics.background_pressure_factor, or the resolution")  # fmt: skip
+            f"tensile instability where the pressure is negative): check numerics.artificial_pressure and "
+            f"numerics.lennard_jones (the repulsive core), or raise the resolution")  # fmt: skip
 
 
 class Simulation:

@@ -35,14 +35,10 @@ from scipy.spatial import cKDTree
 
 from rbcsph.case import load_case
 
+sys.path.insert(0, str(common.ROOT / "benchmarks" / "peers"))
+from numpy_sph import Wendland  # the NumPy twin of rbcsph.kernel.WendlandC2
+
 MODES, DEGREE = 6, 14
-
-
-def wendland_derivative_over_r(r, h):
-    """W'(r)/r of the 2-D Wendland C2 kernel (support 2h), as rbcsph.kernel."""
-    q = r / h
-    slope = 7.0 / (4.0 * np.pi * h**2) * (-5.0 * q * (1.0 - q / 2.0) ** 3) / h
-    return np.where(q < 2.0, slope / np.maximum(r, 1e-300), 0.0)
 
 
 def smooth_basis(x, z, width, height):
@@ -78,7 +74,7 @@ def analyse(run_dir: Path) -> dict:
     r_ij = x[i] - x[j]
     r_ij[:, 0] -= width * np.round(r_ij[:, 0] / width)
     r = np.linalg.norm(r_ij, axis=1)
-    weight = volume[i] * volume[j] * -wendland_derivative_over_r(r, h)  # >= 0
+    weight = volume[i] * volume[j] * -Wendland(2, h).derivative_over_r(r)  # >= 0
 
     def viscous(v):
         return np.sum(weight * (np.sum((v[i] - v[j]) * r_ij, axis=1) / r) ** 2)
