@@ -36,17 +36,26 @@ class WendlandC2:
         self.dim = dim
         self.h = float(smoothing_length)
         self.support = 2.0 * self.h
+        # q = r * (1/h): a multiplication, not a division, in the vectorised pair loops
+        # (division and sqrt bound their speed); differs from r/h by at most 1 ulp.
+        self.inverse_h = 1.0 / self.h
         self.coefficient = NORMALISATION[dim] / self.h**dim
+        self.derivative_coefficient = -5.0 * self.coefficient / (self.h * self.h)
 
     def __repr__(self):
         return f"WendlandC2(dim={self.dim}, h={self.h:.6g} m, support={self.support:.6g} m)"
+
+    def value_at(self, r: float) -> float:
+        """W(r) [1/m^d] in Python, for constants of the Taichi code."""
+        q = r / self.h
+        return self.coefficient * max(1.0 - 0.5 * q, 0.0) ** 4 * (1.0 + 2.0 * q)
 
     # Both functions are branch-free (t clamped at 0 beyond the support, where they
     # are exactly 0), so that neighbour loops calling them can be vectorised.
     @ti.func
     def value(self, r):
         """W(r) [1/m^d]; 0 for r >= 2h."""
-        q = r / self.h
+        q = r * self.inverse_h
         t = ti.max(1.0 - 0.5 * q, 0.0)
         return self.coefficient * t * t * t * t * (1.0 + 2.0 * q)
 
@@ -57,9 +66,9 @@ class WendlandC2:
         Pair terms use W'/r times the separation vector, which avoids dividing
         by r for close pairs.
         """
-        q = r / self.h
+        q = r * self.inverse_h
         t = ti.max(1.0 - 0.5 * q, 0.0)
-        return -5.0 * self.coefficient / (self.h * self.h) * t * t * t
+        return self.derivative_coefficient * t * t * t
 
     @ti.func
     def derivative(self, r):

@@ -90,8 +90,12 @@ class CellList:
     def cell_coordinates(self, x):
         c = ti.Vector.zero(ti.i32, self.dim)
         for d in ti.static(range(self.dim)):
-            c[d] = ti.cast(ti.floor((x[d] - self.lower[d]) / self.cell_size[d]), ti.i32)
-            c[d] = ti.min(ti.max(c[d], 0), self.cells[d] - 1)
+            # Clamped as a float, before the cast: a NaN or infinite coordinate (a
+            # blown-up run) then lands in an end cell instead of an arbitrary index
+            # (float-to-int of NaN is undefined), so the step finishes and the
+            # health check can report it.
+            q = ti.floor((x[d] - self.lower[d]) / self.cell_size[d])
+            c[d] = ti.cast(ti.min(ti.max(q, 0.0), self.cells[d] - 1.0), ti.i32)
         return c
 
     @ti.func
@@ -150,10 +154,16 @@ class CellList:
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
     def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
-                    every: ti.template()):
+                    every: ti.template(), pad: ti.template(), limit):
         # ``xi`` already carries the periodic image shift of this range, so the
-        # inner loop needs no minimum-image arithmetic.
-        for j in range(begin, end):
+        # inner loop needs no minimum-image arithmetic. A padded scan runs on past
+        # ``end`` up to a multiple of ``pad`` candidates, but not past ``limit``,
+        # the end of the row: the cells after the stencil's in the same row are
+        # beyond the support, so they add exactly zero.
+        stop = end
+        if ti.static(every and pad > 1):
+            stop = ti.min(begin + (end - begin + pad - 1) // pad * pad, limit)
+        for j in range(begin, stop):
             r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
             if ti.static(every):
@@ -170,10 +180,11 @@ class CellList:
 
         Valid only after :meth:`build` (particles in cell order).
         """
-        self._for_each(i, position, pair, acc, False)
+        self._for_each(i, position, pair, acc, False, 1)
 
     @ti.func
-    def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
+    def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                           pad: ti.template() = 1):
         """As :meth:`for_each_neighbour`, but ``pair`` is called for every particle
         of the cell stencil, also beyond the support (r2 >= support^2), and must
         add exactly zero there (the kernel functions are zero there).
@@ -183,10 +194,11 @@ class CellList:
         stencil, but an unpredictable branch per candidate costs more (the
         rates pass ran ~1.6x faster this way at 80k particles).
         """
-        self._for_each(i, position, pair, acc, True)
+        self._for_each(i, position, pair, acc, True, pad)
 
     @ti.func
-    def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template()):
+    def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template(),
+                  pad: ti.template()):
         xi = position[i]
         ci = self.cell_coordinates(xi)
         # Runtime loops over rows and row parts, not ti.static ones: the pair code
@@ -196,8 +208,8 @@ class CellList:
             row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
                 for part in range(2 if ti.static(self.periodic[0]) else 1):
-                    begin, end, image = self._row_part(ci[0], row, shifted, part)
-                    self._scan_range(i, image, begin, end, position, pair, acc, every)
+                    begin, end, limit, image = self._row_part(ci[0], row, shifted, part)
+                    self._scan_range(i, image, begin, end, position, pair, acc, every, pad, limit)
 
     @ti.func
     def _stencil_row(self, ci, xi, row_code):
@@ -225,7 +237,8 @@ class CellList:
 
     @ti.func
     def _row_part(self, cx, row, shifted, part):
-        """Particle range [begin, end) of a stencil row and the x_i image to use:
+        """Particle range [begin, end) of a stencil row, the end of the row's
+        particles and the x_i image to use:
         part 0 the cells inside the box, part 1 those across a periodic x seam
         (empty if the stencil does not reach it). x is the fastest cell index,
         so cells lo..hi of a row are one index range."""
@@ -247,7 +260,7 @@ class CellList:
                 image[0] -= self.length[0]
         row[0] = first
         cell = self.linear_index(row)
-        return self.start[cell], self.start[cell + count], image
+        return self.start[cell], self.start[cell + count], self.start[cell - first + nx], image
 
     # -- inspection (tests, benchmarks) ---------------------------------------------
     @ti.func
@@ -271,6 +284,28 @@ class CellList:
         """
         out = np.zeros((self.capacity, 3), dtype=np.float64)
         self._signatures(particles.position, out)
+        return out
+
+    @ti.func
+    def _collect_candidate(self, i, j, r_ij, r2, acc: ti.template()):
+        inside = ti.select(r2 < self.support * self.support, 1.0, 0.0)
+        acc[0] += inside
+        acc[1] += inside * ti.cast(j, ti.f64)
+        acc[2] += inside * ti.cast(j, ti.f64) * ti.cast(j, ti.f64)
+
+    @ti.kernel
+    def _candidate_signatures(self, position: ti.template(), out: ti.types.ndarray(), pad: ti.template()):
+        for i in range(self.capacity):
+            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+            self.for_each_candidate(i, position, self._collect_candidate, acc, pad)
+            for k in ti.static(range(3)):
+                out[i, k] = acc[k]
+
+    def candidate_signatures(self, particles, pad: int = 1) -> np.ndarray:
+        """:meth:`neighbour_signatures` through :meth:`for_each_candidate` (scans
+        padded to multiples of ``pad``), with a branch-free support test in the pair."""
+        out = np.zeros((self.capacity, 3), dtype=np.float64)
+        self._candidate_signatures(particles.position, out, pad)
         return out
 
     def neighbour_counts(self, particles) -> np.ndarray:

@@ -15,6 +15,12 @@ from .particles import FLUID, ADIABATIC_WALL
 
 CONDUCTION_FORMS = ("pairwise", "two_step", "off")
 
+# The branch-free rates scan is padded to a multiple of 4 candidates (zero terms past
+# the support, see CellList._scan_range): LLVM's f64 vector loop there is 4 lanes wide
+# and not interleaved, so a row then needs no scalar remainder (4-5 % off the pass;
+# padding the density scan to its 4 x 4 loop cost 5 %; docs/performance.md).
+RATES_SCAN_PAD = 4
+
 
 @dataclass(frozen=True)
 class PhysicsOptions:
@@ -126,6 +132,10 @@ class Physics:
         )
         self.viscous_factor = float(self.dim + 2)
         self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
+        # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
+        self.inverse_spacing_kernel = 0.0
+        if options.artificial_pressure > 0.0:
+            self.inverse_spacing_kernel = 1.0 / kernel.value_at(options.particle_spacing)
 
     @ti.func
     def pressure_shift(self, x):
@@ -262,17 +272,18 @@ class Physics:
             force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
         if ti.static(self.options.artificial_pressure > 0.0):
             force += self.artificial_pressure_pair(i, j, r_ij, r2, w)
+        inv_r2, inv_lambda_sum = self._pair_reciprocals(i, j, r2)
         if ti.static(walls and self.options.lennard_jones_strength > 0.0):
             if fluid_i and not fluid_j:
-                force += self.lennard_jones_pair(r_ij, r2)
+                force += self.lennard_jones_pair(r_ij, r2, inv_r2)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
             if fluid_i and fluid_j:
-                force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2)
+                force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2, inv_r2)
         heat = 0.0
-        inv_r2, inv_lambda_sum = self._pair_reciprocals(i, j, r2)
         if ti.static(self.options.viscosity):
             force_v, heat_v = self.viscous_pair(i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls)
-            force += force_v
+            for d in ti.static(range(self.dim)):
+                acc[self.dim + 1 + d] += force_v[d]
             if ti.static(walls):
                 if fluid_i:
                     heat += heat_v
@@ -310,7 +321,7 @@ class Physics:
         p = self.particles
         epsilon = self.options.artificial_pressure
         repulsion = epsilon * (ti.max(-p.pressure_term[i], 0.0) + ti.max(-p.pressure_term[j], 0.0))
-        f = self.kernel.value(ti.sqrt(r2)) / self.kernel.value(self.options.particle_spacing)
+        f = self.kernel.value(ti.sqrt(r2)) * self.inverse_spacing_kernel
         return -p.mass[j] * repulsion * f ** self.options.artificial_pressure_exponent * w * r_ij
 
     @ti.func
@@ -330,15 +341,14 @@ class Physics:
         return phi
 
     @ti.func
-    def lennard_jones_pair(self, r_ij, r2):
-        """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 (repulsive only)."""
-        force = ti.Vector.zero(float, self.dim)
+    def lennard_jones_pair(self, r_ij, r2, inv_r2):
+        """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 (repulsive only); ``inv_r2``
+        is 1/r^2 (any finite value where r2 = 0, the self pair of the branch-free loop)."""
         r0 = self.lennard_jones_radius
-        if r2 > 0.0 and r2 < r0 * r0:  # r2 = 0: the self pair of the branch-free loop
-            ratio2 = r0 * r0 / r2
-            ratio4 = ratio2 * ratio2
-            force = self.options.lennard_jones_strength * (ratio4 * ratio4 * ratio4 - ratio4) / r2 * r_ij
-        return force
+        ratio2 = r0 * r0 * inv_r2
+        ratio4 = ratio2 * ratio2
+        strength = self.options.lennard_jones_strength * (ratio4 * ratio4 * ratio4 - ratio4) * inv_r2
+        return ti.select((r2 > 0.0) & (r2 < r0 * r0), strength, 0.0) * r_ij
 
     @ti.func
     def viscous_pair(self, i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls: ti.template()):
@@ -355,14 +365,15 @@ class Physics:
         mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
         v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
         projection = v_ij.dot(r_ij)
-        # half = (d+2) mu V_a V_b (v_ab . r) W'/r^3; returned force per unit mass (/ m_a).
+        # common = (d+2) mu V_b (v_ab . r) W'/r^3: F_a / m_a = (V_a / m_a) 2 common r_ab.
         common = self.viscous_factor * mu * volume_j * projection * w * inv_r2
         heat = -common * volume_i * projection
         if ti.static(walls):
             if p.kind[j] != FLUID:
                 heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
-        # V_a / m_a bracketed: the same for every j, so computed once per particle.
-        return (2.0 * common * (volume_i / p.mass[i])) * r_ij, heat
+        # Without the factor V_a / m_a, the same for every j: update_rates applies it
+        # after the loop (written in the pair, LLVM re-associates it into a division per pair).
+        return (2.0 * common) * r_ij, heat
 
     @ti.func
     def conduction_pair(self, i, j, w, volume_i, volume_j, inv_lambda_sum):
@@ -378,17 +389,19 @@ class Physics:
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
         p = self.particles
         for i in range(p.count):
-            acc = ti.Vector.zero(float, self.dim + 1)
+            # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
+            acc = ti.Vector.zero(float, 2 * self.dim + 1)
             # Most fluid particles see no wall: the vectorisable loop (needs the
             # wall counts of update_density_and_state, which always runs first).
             if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-                self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc)
+                self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD)
             else:
                 self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
             acceleration = ti.Vector.zero(float, self.dim)
             if p.kind[i] == FLUID:
+                viscous_scale = p.volume[i] / p.mass[i]
                 for d in ti.static(range(self.dim)):
-                    acceleration[d] = acc[d] + self.gravity[d]
+                    acceleration[d] = acc[d] + viscous_scale * acc[self.dim + 1 + d] + self.gravity[d]
                 if ti.static(len(self.reference_polynomial) > 1):
                     acceleration[self.dim - 1] -= self.reference_gradient(p.position[i]) / p.density[i]
             p.acceleration[i] = acceleration

@@ -24,8 +24,8 @@ def brute_force_signatures(position, lower, upper, periodic, support):
     return np.stack([within.sum(axis=1), within @ j, within @ (j * j)], axis=1)
 
 
-def arrangements(dim, lower, upper, cell_size, seed):
-    """Random, jittered-lattice and on-cell-face particle sets of COUNT particles."""
+def arrangements(dim, lower, upper, periodic, cell_size, seed):
+    """Random, jittered-lattice, on-cell-face and partly-outside particle sets of COUNT particles."""
     rng = np.random.default_rng(seed)
     lower, upper = np.asarray(lower), np.asarray(upper)
     yield "random", lower + rng.random((COUNT, dim)) * (upper - lower)
@@ -38,6 +38,14 @@ def arrangements(dim, lower, upper, cell_size, seed):
     pick = rng.integers(0, n_faces + 1, size=(COUNT // 2, dim))
     faces[: COUNT // 2] = np.minimum(lower + pick * cell_size, np.nextafter(upper, lower))
     yield "faces", faces
+    # Up to 0.9 support beyond the faces of the non-periodic axes (a wall layer or
+    # an escaping particle): binned into the boundary cells.
+    outside = lower + rng.random((COUNT, dim)) * (upper - lower)
+    closed = ~np.asarray(periodic)
+    if closed.any():
+        spread = (upper - lower) + 1.8 * SUPPORT
+        outside[:, closed] = (lower - 0.9 * SUPPORT + rng.random((COUNT, dim)) * spread)[:, closed]
+        yield "outside", outside
 
 
 CONFIGURATIONS = [
@@ -56,7 +64,7 @@ def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision
     cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT, x_subdivision)
     assert cells.cell_size[0] * x_subdivision >= SUPPORT
     assert all(size >= SUPPORT for size in cells.cell_size[1:])
-    for name, position in arrangements(dim, lower, upper, np.asarray(cells.cell_size), seed=dim):
+    for name, position in arrangements(dim, lower, upper, periodic, np.asarray(cells.cell_size), seed=dim):
         particles.set("position", position)
         particles.set("identity", np.arange(COUNT))
         cells.build(particles)
@@ -68,6 +76,9 @@ def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision
         expected = brute_force_signatures(sorted_position, lower, upper, periodic, SUPPORT)
         got = cells.neighbour_signatures(particles)
         np.testing.assert_array_equal(got, expected, err_msg=f"row-range iterator, {name}")
+        for pad in (1, 16):  # the branch-free scan, plain and padded past the row ranges
+            got = cells.candidate_signatures(particles, pad)
+            np.testing.assert_array_equal(got, expected, err_msg=f"candidate scan, pad {pad}, {name}")
         counts, table = cells.neighbour_table(particles, 400)
         np.testing.assert_array_equal(counts, expected[:, 0], err_msg=f"cell scan, {name}")
 
@@ -91,3 +102,24 @@ def test_cells_are_in_order_and_reproducible():
 def test_periodic_box_too_small_is_an_error():
     with pytest.raises(ValueError, match="three kernel supports"):
         CellList(2, (0.0, 0.0), (0.5, 1.0), (True, False), SUPPORT, 10)
+
+
+def test_non_finite_positions_are_binned_not_fatal():
+    """A NaN or infinite position (a blown-up run) is binned into an end cell: the
+    build and the scans finish, and every finite particle keeps its exact neighbours."""
+    lower, upper, periodic = (0.0, 0.0), (1.0, 0.9), (False, False)
+    particles = ParticleSet(2, COUNT)
+    cells = CellList(2, lower, upper, periodic, SUPPORT, COUNT)
+    position = np.random.default_rng(7).random((COUNT, 2)) * np.asarray(upper)
+    position[3] = np.nan
+    position[5] = (np.inf, -np.inf)
+    position[8, 1] = np.nan
+    particles.set("position", position)
+    cells.build(particles)
+    sorted_position = particles.get("position")
+    with np.errstate(invalid="ignore"):
+        expected = brute_force_signatures(sorted_position, lower, upper, periodic, SUPPORT)
+    np.testing.assert_array_equal(cells.neighbour_signatures(particles), expected)
+    np.testing.assert_array_equal(cells.candidate_signatures(particles, 4), expected)
+    start = cells.start.to_numpy()
+    assert start[-1] == COUNT and np.all(np.diff(start) >= 0)
