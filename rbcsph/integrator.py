@@ -79,8 +79,8 @@ class VelocityVerlet:
         self.limits = limits
         # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda], per block and in all
         self._blocks = -(-particles.count // EXTREMA_BLOCK)
-        self._block_extrema = ti.Vector.field(5, float, self._blocks)
-        self._extrema = ti.Vector.field(5, float, ())
+        self._block_extrema = ti.Vector.field(6, float, self._blocks)
+        self._extrema = ti.Vector.field(6, float, ())
 
     @ti.kernel
     def kick_drift(self, dt: float):
@@ -109,7 +109,7 @@ class VelocityVerlet:
                 p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
 
     @ti.kernel
-    def _reduce_extrema(self) -> ti.types.vector(5, float):
+    def _reduce_extrema(self) -> ti.types.vector(6, float):
         # Extrema per block of particles, then over the blocks: max/min are exact
         # and order independent, so dt is reproducible, and no particle pays an
         # atomic compare-exchange (5 per particle cost ~2.5 ms at 80k particles).
@@ -117,11 +117,16 @@ class VelocityVerlet:
         # is the maximum of the sqrts (sqrt is monotonic and correctly rounded).
         p = self.particles
         for block in range(self._blocks):
-            e = ti.Vector([0.0, 0.0, 0.0, 1e300, 1e300])
+            e = ti.Vector([0.0, 0.0, 0.0, 1e300, 1e300, 0.0])
             for i in range(block * EXTREMA_BLOCK, ti.min((block + 1) * EXTREMA_BLOCK, p.count)):
                 if p.kind[i] == FLUID:
                     rho = p.density[i]
-                    e[0] = ti.max(e[0], p.velocity[i].norm_sqr())
+                    speed_sq = p.velocity[i].norm_sqr()
+                    # max() drops NaN, so count non-finite states apart (a NaN run
+                    # would otherwise go on, ever slower, to the next health check).
+                    finite = speed_sq < 1e300 and rho < 1e300 and rho > -1e300
+                    e[5] += ti.select(finite, 0.0, 1.0)
+                    e[0] = ti.max(e[0], speed_sq)
                     e[1] = ti.max(e[1], p.sound_speed[i])
                     e[2] = ti.max(e[2], p.acceleration[i].norm_sqr())
                     if p.viscosity[i] > 0.0:
@@ -141,6 +146,7 @@ class VelocityVerlet:
                     total[k] = ti.max(total[k], e[k])
                 for k in ti.static(range(3, 5)):
                     total[k] = ti.min(total[k], e[k])
+                total[5] += e[5]
                 self._extrema[None] = total
         result = self._extrema[None]
         result[0] = ti.sqrt(result[0])
@@ -157,6 +163,7 @@ class VelocityVerlet:
             "max_acceleration": values[2],
             "min_density_over_viscosity": values[3],
             "min_density_heat_capacity_over_conductivity": values[4],
+            "non_finite": int(values[5]),  # fluid particles with a NaN/Inf velocity or density
         }
 
     def time_step(self) -> tuple[float, str]:
@@ -164,6 +171,8 @@ class VelocityVerlet:
         if self.limits.fixed_dt is not None:
             return self.limits.fixed_dt, "fixed"
         e = self.extrema()
+        if e["non_finite"]:
+            raise FloatingPointError(f"{e['non_finite']} fluid particles have a NaN or Inf velocity or density")
         h = self.h
         candidates = {
             "acoustic": self.limits.cfl * h / max(e["max_sound_speed"] + e["max_speed"], 1e-300),

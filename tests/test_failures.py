@@ -128,6 +128,19 @@ def test_each_unphysical_state_is_named():
         assert "particle" in str(failure.value) and "Likely cause" in str(failure.value)
         p.set(name, original)
     check_state(sim)
+    # The per-step time-step reduction notices NaN/Inf too (max() alone would drop NaN),
+    # so a blown-up run stops at once instead of crawling to the next health check.
+    integrator = sim.solver.integrator
+    assert integrator.limits.fixed_dt is None and integrator.extrema()["non_finite"] == 0
+    for name, value in (("velocity", np.nan), ("velocity", np.inf), ("density", np.nan)):
+        original = p.get(name)
+        changed = original.copy()
+        changed[fluid] = value
+        p.set(name, changed)
+        assert integrator.extrema()["non_finite"] == 1
+        with pytest.raises(FloatingPointError, match="1 fluid particles have a NaN or Inf"):
+            integrator.time_step()
+        p.set(name, original)
 
 
 def test_plate_outside_the_eos_range_is_a_user_error(tmp_path, capsys):
