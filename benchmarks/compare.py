@@ -192,7 +192,7 @@ def field_bytes(obj) -> int:
     return total
 
 
-def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None) -> dict:
+def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None, profile="bare") -> dict:
     import numpy as np
     import taichi as ti
     from throughput import build_solver
@@ -200,7 +200,7 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
     release_freed_memory()
     rss0 = rss_bytes()
     start = time.perf_counter()
-    solver = build_solver(dim, count, ratio)
+    solver = build_solver(dim, count, ratio, profile)
     built = time.perf_counter()
     solver.step()
     ti.sync()
@@ -223,7 +223,8 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
     best = min(timings)
     neighbours = solver.cells.neighbour_counts(solver.particles) - 1
     result = {
-        "code": "rbcsph",
+        "code": "rbcsph" if profile == "bare" else f"rbcsph-{profile}",
+        "profile": profile,
         "dim": dim,
         "particles": n,
         "smoothing_ratio": ratio,
@@ -270,7 +271,8 @@ def worker_rbcsph(args) -> None:
     results = []
     for case in json.loads(args.cases):
         result = rbcsph_case(case["dim"], case["count"], case["ratio"], args.target, args.chunks,
-                             cross_check=args.cross_check, steps=args.steps)  # fmt: skip
+                             cross_check=args.cross_check and case.get("profile", "bare") == "bare", steps=args.steps,
+                             profile=case.get("profile", "bare"))  # fmt: skip
         result["threads"] = args.threads
         results.append(result)
     if results:
@@ -542,6 +544,7 @@ def nx_for(count: int) -> int:
 
 def comparison(args, report: dict) -> list[dict]:
     cases = [{"dim": d, "count": c, "ratio": r} for d, c in map(parse_size, args.sizes) for r in args.ratios]
+    rbcsph_cases = [dict(case, profile=profile) for profile in args.profiles for case in cases]
     every: list[dict] = []
     workdir = Path(tempfile.mkdtemp(prefix="rbcsph-compare-"))
     pysph = report["pysph"]
@@ -570,11 +573,14 @@ def comparison(args, report: dict) -> list[dict]:
             pysph.update(available=False, reason=f"PySPH warm-up run failed: {str(error)[-2000:]}")
     for round_index in range(args.rounds):
         for threads in args.threads:
-            results, _ = run_worker(["rbcsph", "--threads", str(threads), "--cases", json.dumps(cases),
+            results, _ = run_worker(["rbcsph", "--threads", str(threads), "--cases", json.dumps(rbcsph_cases),
                                      "--target", str(args.target), "--chunks", str(args.chunks)] + fixed
                                     + (["--cross-check"] if threads == 1 and round_index == 0 else []))  # fmt: skip
             for result in results:
                 keep(result)
+            if not args.skip_bare_step:
+                for case in cases:
+                    keep(bare_step(case, threads))
         numpy_args = ["numpy", "--cases", json.dumps(cases), "--target", str(args.target), "--chunks",
                       str(args.chunks)] + fixed
         if round_index == 0:
@@ -607,6 +613,16 @@ def comparison(args, report: dict) -> list[dict]:
                 keep(result)
     shutil.rmtree(workdir, ignore_errors=True)
     return every
+
+
+def bare_step(case: dict, threads: int) -> dict:
+    """The issue's calibration step (benchmarks/bare_step.py) in a fresh process."""
+    command = [sys.executable, str(HERE / "bare_step.py"), "--particles", str(case["count"]), "--smoothing-ratio",
+               str(case["ratio"]), "--threads", str(threads)]  # fmt: skip
+    output = subprocess.run(command, check=True, capture_output=True, text=True, env=worker_env(), timeout=900).stdout
+    result = json.loads(output.strip().splitlines()[-1])
+    result.update(code="bare-taichi", neighbours_per_particle=float("nan"), load_average=load())
+    return result
 
 
 def ratio_of(run: dict) -> float | None:
@@ -656,6 +672,10 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, help="interleaved repetitions of the whole comparison")
     parser.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     parser.add_argument("--skip-pysph", action="store_true")
+    parser.add_argument("--profiles", nargs="+", default=["bare"], choices=["bare", "defaults"],
+                        help="rbcsph pair terms: bare (the issue's step), defaults (+ artificial pressure and the "
+                        "Lennard-Jones core of rbcsph's case defaults)")  # fmt: skip
+    parser.add_argument("--skip-bare-step", action="store_true", help="leave out the plain-Taichi calibration step")
     parser.add_argument("--pysph-python", default=DEFAULT_PYSPH_PYTHON, help="python of the venv with PySPH")
     parser.add_argument("--pysph-seconds", type=float, help="extra PySPH run length (s) between the two runs")
     parser.add_argument("--pysph-short-steps", type=int, default=5)
@@ -830,6 +850,12 @@ def targets(report: dict) -> list[dict]:
                 out.append({"target": f">= 5x PySPH (serial WCSPH, same N and neighbours), {what}",
                             "measured": f"{ratio:.1f}x (rbcsph {mine[metric] / 1e6:.3f} M, PySPH {ps[metric] / 1e6:.3f} M "
                             f"at N={ps['particles']})", "met": ratio >= 5})  # fmt: skip
+    bare = nearest("bare-taichi", 1, 1.5, 80000, wall)
+    if bare and one_w:
+        cost = bare[wall] / one_w[wall]
+        out.append({"target": "full step at most 1.3x the bare Taichi step (1 thread, same N and h/dr, same run)",
+                    "measured": f"{cost:.2f}x (bare step {bare[wall] / 1e6:.3f} M, rbcsph {one_w[wall] / 1e6:.3f} M "
+                    f"particle-steps/s at N={bare['particles']})", "met": cost <= 1.3})  # fmt: skip
     summary = report.get("scaling_summary", {})
     for key, span, top in (("2d", "10k-1M", 1e6), ("3d", "30k-500k", 5e5)):
         if key not in summary:

@@ -43,7 +43,13 @@ def lattice_cells(dim: int, count: int) -> tuple[int, ...]:
     return (2 * side, side, side)
 
 
-def build_solver(dim: int, count: int, smoothing_ratio: float | None = None):
+#: Pair terms of the benchmark step. "bare": pressure force, viscosity and conduction
+#: (the issue's step); "defaults": also the anti-clumping terms that rbcsph's case files
+#: switch on by default (artificial pressure 0.2, Lennard-Jones core r0 = 0.5 dr between all pairs).
+PROFILES = ("bare", "defaults")
+
+
+def build_solver(dim: int, count: int, smoothing_ratio: float | None = None, profile: str = "bare"):
     """The benchmark box (Taichi already initialised); ``smoothing_ratio`` None: rbcsph's default h/dr."""
     import numpy as np
 
@@ -70,17 +76,28 @@ def build_solver(dim: int, count: int, smoothing_ratio: float | None = None):
         velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
         jitter_fraction=0.2,
         seed=1,
-        physics=PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05),
+        physics=PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05, **profile_options(profile)),
         time_step=TimeStepLimits(fixed_dt=0.05),
     )
 
 
-def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: float | None = None) -> dict:
+def profile_options(profile: str) -> dict:
+    """PhysicsOptions of a PROFILES entry (spacing 1 m, c = 1 m/s)."""
+    if profile == "bare":
+        return {}
+    if profile == "defaults":
+        return dict(particle_spacing=1.0, artificial_pressure=0.2, lennard_jones_strength=0.025,
+                    lennard_jones_radius=0.5, lennard_jones_fluid=True)  # fmt: skip
+    raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
+
+
+def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: float | None = None,
+            profile: str = "bare") -> dict:
     """Time the full step in this process (Taichi already initialised)."""
     import taichi as ti
 
     start = time.perf_counter()
-    solver = build_solver(dim, count, smoothing_ratio)
+    solver = build_solver(dim, count, smoothing_ratio, profile)
     solver.step()
     ti.sync()
     first_step = time.perf_counter() - start
@@ -96,6 +113,8 @@ def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: floa
     neighbours = solver.cells.neighbour_counts(solver.particles) - 1  # without self
     return {
         "dim": dim,
+        "profile": profile,
+        "smoothing_ratio": solver.settings.smoothing_length,  # h / dr: the lattice spacing is 1 m
         "particles": n,
         "steps_per_chunk": steps,
         "chunks": chunks,
@@ -111,7 +130,7 @@ def worker(args) -> None:
     from rbcsph.runtime import init_taichi
 
     init_taichi("cpu", args.precision, threads=args.threads)
-    results = [measure(*parse_size(size), args.steps, args.chunks) for size in args.sizes]
+    results = [measure(*parse_size(size), args.steps, args.chunks, args.smoothing_ratio, args.profile) for size in args.sizes]
     print(json.dumps(results))
 
 
@@ -123,6 +142,8 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=20, help="steps per timed chunk")
     parser.add_argument("--chunks", type=int, default=5, help="timed chunks (best is reported)")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved repetitions (A B A B)")
+    parser.add_argument("--smoothing-ratio", type=float, help="h/dr (default: rbcsph's, 2.2 in 2-D and 1.7 in 3-D)")
+    parser.add_argument("--profile", default="bare", choices=PROFILES, help="pair terms (see PROFILES)")
     parser.add_argument("--quick", action="store_true", help="tiny sizes, one thread, f64: a smoke run")
     parser.add_argument("--output", type=Path, default=RESULTS / "throughput.json")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
@@ -140,7 +161,9 @@ def main(argv=None) -> int:
         for precision in args.precision:
             for threads in args.threads:
                 command = [sys.executable, __file__, "--worker", "--precision", precision, "--threads", str(threads),
-                           "--steps", str(args.steps), "--chunks", str(args.chunks), "--sizes", *args.sizes]  # fmt: skip
+                           "--steps", str(args.steps), "--chunks", str(args.chunks), "--profile", args.profile,
+                           *(["--smoothing-ratio", str(args.smoothing_ratio)] if args.smoothing_ratio else []),
+                           "--sizes", *args.sizes]  # fmt: skip
                 output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
                 for result in json.loads(output.strip().splitlines()[-1]):
                     result.update(precision=precision, threads=threads, round=round_index)
@@ -157,7 +180,9 @@ def main(argv=None) -> int:
                     )
     runs = list(best.values())
     report = {
-        "benchmark": "full rbcsph step, periodic box, jittered lattice, default h/dr (2.2 in 2-D, 1.7 in 3-D)",
+        "benchmark": "full rbcsph step, periodic box, jittered lattice, h/dr "
+        + (f"{args.smoothing_ratio:g}" if args.smoothing_ratio else "default (2.2 in 2-D, 1.7 in 3-D)")
+        + f", pair terms '{args.profile}'",
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
         "load_average": os.getloadavg(),
         "runs": runs,
