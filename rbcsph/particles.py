@@ -28,6 +28,9 @@ class FieldSpec:
     shape: str = "scalar"
     dtype: str = "float"
     permuted: bool = True  # carried along when particles are put into cell order
+    # Recomputed for fluid particles by every density pass, which follows each
+    # reordering: then moved only for wall particles (a quarter less to move).
+    fluid_derived: bool = False
     checkpointed: bool = True  # part of the restartable state
     doc: str = ""
 
@@ -39,11 +42,11 @@ FIELDS = (
     FieldSpec("entropy", "J/K", doc="Lagrangian entropy S_a = m_a s_a"),
     FieldSpec("kind", "1", dtype="int", doc="FLUID, ISOTHERMAL_WALL or ADIABATIC_WALL"),
     FieldSpec("identity", "1", dtype="int", doc="index at creation; survives reordering"),
-    FieldSpec("density", "kg/m^3", doc="rho_a (summation (1.21); fixed for walls)"),
-    FieldSpec("pressure", "Pa", doc="p_a from the EOS (fixed for walls)"),
-    FieldSpec("temperature", "K", doc="T_a from the EOS (fixed for walls)"),
-    FieldSpec("viscosity", "Pa s", doc="mu(T_a)"),
-    FieldSpec("conductivity", "W/(m K)", doc="lambda(T_a); 0 for adiabatic walls"),
+    FieldSpec("density", "kg/m^3", fluid_derived=True, doc="rho_a (summation (1.21); fixed for walls)"),
+    FieldSpec("pressure", "Pa", fluid_derived=True, doc="p_a from the EOS (fixed for walls)"),
+    FieldSpec("temperature", "K", fluid_derived=True, doc="T_a from the EOS (fixed for walls)"),
+    FieldSpec("viscosity", "Pa s", fluid_derived=True, doc="mu(T_a)"),
+    FieldSpec("conductivity", "W/(m K)", fluid_derived=True, doc="lambda(T_a); 0 for adiabatic walls"),
     FieldSpec("wall_axis", "1", dtype="int", doc="walls: axis of the wall normal"),
     FieldSpec("wall_surface", "m", doc="walls: coordinate of the wall surface along wall_axis"),
     FieldSpec("wall_side", "1", doc="walls: +1 if the fluid lies at larger coordinates, -1 smaller, 0 no image"),
@@ -89,8 +92,13 @@ class ParticleSet:
         # scratch copy in one parallel loop and copies back in a second: two
         # kernel tasks per step instead of two per field (at small N the task
         # launches, not the copies, set the cost).
-        self._moved = [getattr(self, s.name) for s in FIELDS if s.permuted]
-        self._scratch = [self._allocate(s) for s in FIELDS if s.permuted]
+        moved = [s for s in FIELDS if s.permuted and not s.fluid_derived]
+        self._moved = [getattr(self, s.name) for s in moved]
+        self._scratch = [self._allocate(s) for s in moved]
+        self._kind_scratch = self._scratch[[s.name for s in moved].index("kind")]
+        walls_only = [s for s in FIELDS if s.permuted and s.fluid_derived]
+        self._moved_for_walls = [getattr(self, s.name) for s in walls_only]
+        self._scratch_for_walls = [self._allocate(s) for s in walls_only]
 
     def _allocate(self, spec: FieldSpec):
         if spec.shape == "vector":
@@ -134,6 +142,12 @@ class ParticleSet:
         for k in range(self.count):
             for field, scratch in ti.static(zip(self._moved, self._scratch)):
                 scratch[k] = field[order[k]]
+            if self._kind_scratch[k] != FLUID:
+                for field, scratch in ti.static(zip(self._moved_for_walls, self._scratch_for_walls)):
+                    scratch[k] = field[order[k]]
         for k in range(self.count):
             for field, scratch in ti.static(zip(self._moved, self._scratch)):
                 field[k] = scratch[k]
+            if self._kind_scratch[k] != FLUID:
+                for field, scratch in ti.static(zip(self._moved_for_walls, self._scratch_for_walls)):
+                    field[k] = scratch[k]

@@ -123,3 +123,27 @@ def test_non_finite_positions_are_binned_not_fatal():
     np.testing.assert_array_equal(cells.candidate_signatures(particles, 4), expected)
     start = cells.start.to_numpy()
     assert start[-1] == COUNT and np.all(np.diff(start) >= 0)
+
+
+def test_walls_carry_their_state_through_the_reordering():
+    """Density, pressure, temperature, viscosity and conductivity are moved for wall
+    particles (fixed values) and not for fluid ones (the density pass recomputes them)."""
+    from rbcsph.particles import FLUID, ISOTHERMAL_WALL
+
+    particles = ParticleSet(2, COUNT)
+    cells = CellList(2, (0.0, 0.0), (1.0, 1.0), (True, True), SUPPORT, COUNT)
+    identity = np.arange(COUNT)
+    kind = np.where(identity % 3 == 0, ISOTHERMAL_WALL, FLUID)
+    particles.set("position", np.random.default_rng(11).random((COUNT, 2)))
+    particles.set("identity", identity)
+    particles.set("kind", kind)
+    names = ("density", "pressure", "temperature", "viscosity", "conductivity")
+    for offset, name in enumerate(names):
+        particles.set(name, identity + 0.25 * offset)
+    cells.build(particles)
+    moved = particles.get("identity")
+    assert not np.array_equal(moved, identity)  # the order did change
+    walls = particles.get("kind") != FLUID
+    np.testing.assert_array_equal(particles.get("kind"), kind[moved])
+    for offset, name in enumerate(names):
+        np.testing.assert_array_equal(particles.get(name)[walls], moved[walls] + 0.25 * offset, err_msg=name)
