@@ -22,6 +22,7 @@ import numpy as np
 import taichi as ti
 
 from .particles import FLUID, ISOTHERMAL_WALL
+from .runtime import serial_loops
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class VelocityVerlet:
     def synchronise_predictions(self):
         """v* = v, S* = S: the rates at a state given at a full step (set-up, restart)."""
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             p.velocity_predicted[i] = p.velocity[i]
             p.entropy_predicted[i] = p.entropy[i]
@@ -77,7 +79,8 @@ class VelocityVerlet:
         self.eos = eos
         self.h = float(smoothing_length)
         self.limits = limits
-        # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda], per block and in all
+        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda, non-finite count], per block and in all
         self._blocks = -(-particles.count // EXTREMA_BLOCK)
         self._block_extrema = ti.Vector.field(6, float, self._blocks)
         self._extrema = ti.Vector.field(6, float, ())
@@ -88,6 +91,7 @@ class VelocityVerlet:
         v*, S* for the rates; plates integrate S too, which records the heat they
         exchange (T_w dS_w)."""
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             if p.kind[i] == FLUID:
                 p.velocity[i] += 0.5 * dt * p.acceleration[i]
@@ -101,6 +105,7 @@ class VelocityVerlet:
     @ti.kernel
     def kick(self, dt: float):
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             if p.kind[i] == FLUID:
                 p.velocity[i] += 0.5 * dt * p.acceleration[i]
@@ -116,6 +121,7 @@ class VelocityVerlet:
         # Speeds and accelerations are compared squared; the sqrt of the maximum
         # is the maximum of the sqrts (sqrt is monotonic and correctly rounded).
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for block in range(self._blocks):
             e = ti.Vector([0.0, 0.0, 0.0, 1e300, 1e300, 0.0])
             for i in range(block * EXTREMA_BLOCK, ti.min((block + 1) * EXTREMA_BLOCK, p.count)):

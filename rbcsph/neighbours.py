@@ -20,6 +20,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from .runtime import serial_loops
+
 #: Default CellList x_subdivision (measured in docs/performance.md).
 X_SUBDIVISION = 4
 
@@ -77,6 +79,7 @@ class CellList:
         self._cell_reach = [(-self.x_reach, self.x_reach + 1)] + [(-1, 2)] * (dim - 1)  # for neighbour_table
         self.cell_count = int(np.prod(self.cells))
         self.capacity = capacity
+        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
         self.start = ti.field(ti.i32, self.cell_count + 1)
         self.fill = ti.field(ti.i32, self.cell_count)
         self.cell_of_particle = ti.field(ti.i32, capacity)
@@ -126,8 +129,10 @@ class CellList:
     # -- build --------------------------------------------------------------------
     @ti.kernel
     def _bin(self, position: ti.template()):
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(self.capacity):
             self.cell_of_particle[i] = self.linear_index(self.cell_coordinates(position[i]))
+        ti.loop_config(serialize=self.serial_loops)
         for c in range(self.cell_count):
             self.fill[c] = 0
         # Serial counting sort: deterministic order inside each cell.

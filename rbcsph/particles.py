@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
+from .runtime import serial_loops
+
 FLUID = 0
 ISOTHERMAL_WALL = 1
 ADIABATIC_WALL = 2
@@ -85,6 +87,7 @@ class ParticleSet:
             raise ValueError("a ParticleSet needs at least one particle")
         self.dim = dim
         self.count = count
+        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
         self.specs = {spec.name: spec for spec in FIELDS}
         for spec in FIELDS:
             setattr(self, spec.name, self._allocate(spec))
@@ -139,12 +142,14 @@ class ParticleSet:
         Keeping particles in cell order makes neighbours near in memory; a
         shuffled order is 2-3x slower (performance.md A.3).
         """
+        ti.loop_config(serialize=self.serial_loops)
         for k in range(self.count):
             for field, scratch in ti.static(zip(self._moved, self._scratch)):
                 scratch[k] = field[order[k]]
             if self._kind_scratch[k] != FLUID:
                 for field, scratch in ti.static(zip(self._moved_for_walls, self._scratch_for_walls)):
                     scratch[k] = field[order[k]]
+        ti.loop_config(serialize=self.serial_loops)
         for k in range(self.count):
             for field, scratch in ti.static(zip(self._moved, self._scratch)):
                 field[k] = scratch[k]

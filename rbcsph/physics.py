@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import taichi as ti
 
 from .particles import FLUID, ADIABATIC_WALL
+from .runtime import serial_loops
 
 CONDUCTION_FORMS = ("pairwise", "two_step", "off")
 
@@ -131,6 +132,7 @@ class Physics:
             float(eos.reference_pressure),
         )
         self.viscous_factor = float(self.dim + 2)
+        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
         self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
         # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
         self.inverse_spacing_kernel = 0.0
@@ -171,6 +173,7 @@ class Physics:
         particles keep the density, pressure and temperature they were given.
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             if p.kind[i] == FLUID:
                 acc = ti.Vector([0.0, 0.0])
@@ -203,6 +206,7 @@ class Physics:
     @ti.kernel
     def update_heat_flux(self):
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             flux = ti.Vector.zero(float, self.dim)
             if p.kind[i] != ADIABATIC_WALL:
@@ -388,6 +392,7 @@ class Physics:
     def update_rates(self):
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
             acc = ti.Vector.zero(float, 2 * self.dim + 1)
@@ -452,6 +457,7 @@ class Physics:
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):
         p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             for k in ti.static(range(4)):
                 out[i, k] = 0.0

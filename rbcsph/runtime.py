@@ -87,6 +87,15 @@ def current_settings() -> RuntimeSettings | None:
     return _current
 
 
+def serial_loops() -> bool:
+    """Whether the particle loops should run serially in the calling thread: on the
+    CPU with one thread. A parallel loop costs ~0.1 ms of thread-pool dispatch even
+    for one worker (measured: 114-138 us for 1000 elements against 14 us serialized),
+    ~1 ms per step over the step's loops: 15 % of a step at 10k particles. Results do
+    not depend on it (every pass gathers; reductions are per block)."""
+    return _current is not None and _current.arch == "cpu" and _current.threads == 1
+
+
 def float_dtype():
     """NumPy dtype matching the Taichi default float of the live runtime."""
     import numpy as np

@@ -1,6 +1,7 @@
 """Blow-ups end in a clear message, exit code 1 and intact earlier outputs; the
-same case and seed give bitwise the same diagnostics; a SIGKILLed run resumes
-from its last checkpoint to the uninterrupted result."""
+same case and seed give bitwise the same diagnostics (for a given thread count;
+one thread agrees with several to round-off); a SIGKILLed run resumes from its
+last checkpoint to the uninterrupted result."""
 
 import json
 import signal
@@ -94,6 +95,17 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
     assert load_checkpoint(c / "checkpoint.npz")[1]["step"] < 60
     assert cli("--resume", str(c), "--max-steps", "60", "--no-progress") == 0
     assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
+    # One thread runs the particle loops serially (no thread-pool dispatch): the same
+    # physics, compiled differently, so equal to round-off rather than bitwise.
+    d = tmp_path / "d"
+    assert cli(QUICKSTART, "--out", str(d), *REPRO, "--threads", "1") == 0
+    rows_a, rows_d = read_diagnostics_rows(a / "diagnostics.csv"), read_diagnostics_rows(d / "diagnostics.csv")
+    assert len(rows_a) == len(rows_d) > 5
+    for key in rows_a[0]:
+        column_a = np.array([float(row[key]) for row in rows_a])
+        column_d = np.array([float(row[key]) for row in rows_d])
+        scale = np.max(np.abs(column_a))
+        np.testing.assert_allclose(column_d, column_a, rtol=1e-8, atol=1e-8 * scale, err_msg=key)
 
 
 def test_each_unphysical_state_is_named():
