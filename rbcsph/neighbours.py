@@ -11,7 +11,8 @@ per-particle neighbour capacity that could overflow.
 
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
-independent of the thread count (performance.md A.2.3).
+independent of the thread count (performance.md A.2.3). (With one thread every
+loop is serialized and compiled differently: equal to round-off, not bitwise.)
 """
 
 
