@@ -86,8 +86,9 @@ def profile_options(profile: str) -> dict:
     if profile == "bare":
         return {}
     if profile == "defaults":
-        return dict(particle_spacing=1.0, artificial_pressure=0.2, lennard_jones_strength=0.025,
-                    lennard_jones_radius=0.5, lennard_jones_fluid=True)  # fmt: skip
+        # numerics defaults: artificial_pressure 0.2, D = 0.025 c^2, r0 = 0.5 dr, all pairs
+        return {"particle_spacing": 1.0, "artificial_pressure": 0.2, "lennard_jones_strength": 0.025,
+                "lennard_jones_radius": 0.5, "lennard_jones_fluid": True}  # fmt: skip
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
 
 
