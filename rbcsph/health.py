@@ -90,9 +90,12 @@ def _check(simulation) -> None:
     escaped = simulation.diagnostics.escaped(p.get("position"), p.get("kind"))
     if escaped.any():
         index = int(np.flatnonzero(escaped)[0])
+        n = simulation.case.numerics
+        core = ("raise numerics.lennard_jones_range or numerics.lennard_jones_strength" if n.lennard_jones
+                else "switch on numerics.lennard_jones")  # fmt: skip
         raise RunFailure("escaped", f"{np.count_nonzero(escaped)} fluid particles left the cell ({_where(s, index)}). "
                          f"Likely cause: the walls are too weak for the flow: raise the sound speed, "
-                         f"resolution.wall_layers, or switch on numerics.lennard_jones.")  # fmt: skip
+                         f"resolution.wall_layers, or {core}.")  # fmt: skip
     speed = np.linalg.norm(p.get("velocity")[fluid], axis=1)
     mach = speed / np.maximum(p.get("sound_speed")[fluid], 1e-300)
     if mach.max() > MACH_LIMIT:

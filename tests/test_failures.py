@@ -138,6 +138,8 @@ def test_each_unphysical_state_is_named():
             check_state(sim)
         assert failure.value.reason == reason
         assert "particle" in str(failure.value) and "Likely cause" in str(failure.value)
+        if reason == "escaped":  # the repulsive core is on by default: the hint says what to raise
+            assert case.numerics.lennard_jones and "numerics.lennard_jones_range" in str(failure.value)
         p.set(name, original)
     check_state(sim)
     # The per-step time-step reduction notices NaN/Inf too (max() alone would drop NaN),
