@@ -684,7 +684,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-compile", action="store_true")
     parser.add_argument("--scaling-2d", nargs="+", type=float, help="2-D scaling sizes")
     parser.add_argument("--scaling-3d", nargs="*", type=float, help="3-D scaling sizes (none: skip 3-D)")
-    parser.add_argument("--scaling-chunks", type=int, default=2, help="timed chunks per scaling point")
+    parser.add_argument("--scaling-chunks", type=int, default=5,
+                        help="timed chunks per scaling point (2 let one load spike decide a point here)")
     parser.add_argument("--budget-minutes", type=float, help="skip scaling points that would end later (default 25, "
                         "none in --quick)")  # fmt: skip
     parser.add_argument("--compile-sizes", nargs="+", help="sizes for the cold/warm first step, e.g. 2d:80000")
