@@ -224,6 +224,9 @@ class Numerics(_Section):
     lennard_jones_strength: float = _f(0.0, "Lennard-Jones strength D; 0 = automatic.", "m^2/s^2", ge=0)
     lennard_jones_range: float = _f(
         0.5, "Lennard-Jones radius r0 / dr (the force acts within r0; Monaghan's wall barrier: 1).", gt=0, le=2)
+    lennard_jones_wall_range: float | None = _f(
+        None, "Lennard-Jones radius r0 / dr of the fluid-wall pairs; default: lennard_jones_range (a wider "
+        "wall barrier with a narrow fluid core, docs/helium.md).", gt=0, le=2)
     lennard_jones_pairs: Literal["walls", "all"] = _f(
         "all", "Lennard-Jones between fluid and wall particles only, or also between fluid particles.")
     cfl: float = _f(0.25, "Acoustic CFL number.", gt=0, le=1)

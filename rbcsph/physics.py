@@ -72,6 +72,10 @@ class PhysicsOptions:
         0 = off. A conservative pair force: its potential is in the wall energy.
     lennard_jones_radius : float
         r0 [m]; 0 means the spacing dr (Monaghan's choice).
+    lennard_jones_wall_radius : float
+        r0 [m] of the fluid-wall pairs; 0 means lennard_jones_radius. A wall
+        barrier wider than the fluid core (helium_strong_nob needs r0 = dr at the
+        walls, while r0 = dr between fluid particles freezes the flow).
     lennard_jones_fluid : bool
         Also between fluid particles (a repulsive core against pairing): pair force
         2 m_a m_b / (m_a + m_b) D (...) e / r, so momentum stays exact.
@@ -89,6 +93,7 @@ class PhysicsOptions:
     artificial_pressure_exponent: int = 4
     lennard_jones_strength: float = 0.0
     lennard_jones_radius: float = 0.0
+    lennard_jones_wall_radius: float = 0.0
     lennard_jones_fluid: bool = False
 
     def __post_init__(self):
@@ -134,6 +139,7 @@ class Physics:
         self.viscous_factor = float(self.dim + 2)
         self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
         self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
+        self.lennard_jones_wall_radius = float(options.lennard_jones_wall_radius or self.lennard_jones_radius)
         # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
         self.inverse_spacing_kernel = 0.0
         if options.artificial_pressure > 0.0:
@@ -279,10 +285,11 @@ class Physics:
         inv_r2, inv_lambda_sum = self._pair_reciprocals(i, j, r2)
         if ti.static(walls and self.options.lennard_jones_strength > 0.0):
             if fluid_i and not fluid_j:
-                force += self.lennard_jones_pair(r_ij, r2, inv_r2)
+                force += self.lennard_jones_pair(r_ij, r2, inv_r2, self.lennard_jones_wall_radius)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
             if fluid_i and fluid_j:
-                force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2, inv_r2)
+                force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2, inv_r2,
+                                                                                self.lennard_jones_radius)
         heat = 0.0
         if ti.static(self.options.viscosity):
             force_v, heat_v = self.viscous_pair(i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls)
@@ -335,9 +342,9 @@ class Physics:
         return 2.0 * p.mass[j] / (p.mass[i] + p.mass[j])
 
     @ti.func
-    def lennard_jones_potential(self, r2):
-        """phi(r) = D ((r0/r)^12 / 12 - (r0/r)^4 / 4 + 1/6) [m^2/s^2], zero at and beyond r0."""
-        r0 = self.lennard_jones_radius
+    def lennard_jones_potential(self, r2, r0):
+        """phi(r) = D ((r0/r)^12 / 12 - (r0/r)^4 / 4 + 1/6) [m^2/s^2], zero at and beyond r0
+        (the fluid core's or the wall barrier's radius)."""
         phi = 0.0
         if r2 < r0 * r0 and r2 > 0.0:
             ratio4 = (r0 * r0 / r2) ** 2
@@ -345,10 +352,9 @@ class Physics:
         return phi
 
     @ti.func
-    def lennard_jones_pair(self, r_ij, r2, inv_r2):
+    def lennard_jones_pair(self, r_ij, r2, inv_r2, r0):
         """D ((r0/r)^12 - (r0/r)^4) r_ij / r^2 within r0 (repulsive only); ``inv_r2``
         is 1/r^2 (any finite value where r2 = 0, the self pair of the branch-free loop)."""
-        r0 = self.lennard_jones_radius
         ratio2 = r0 * r0 * inv_r2
         ratio4 = ratio2 * ratio2
         strength = self.options.lennard_jones_strength * (ratio4 * ratio4 * ratio4 - ratio4) * inv_r2
@@ -449,10 +455,10 @@ class Physics:
         if p.kind[j] != FLUID:
             acc[0] += p.mass[j] * p.pressure_term[j] * self.kernel.value(ti.sqrt(r2))
             if ti.static(self.options.lennard_jones_strength > 0.0):
-                acc[0] += self.lennard_jones_potential(r2)
+                acc[0] += self.lennard_jones_potential(r2, self.lennard_jones_wall_radius)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
             if p.kind[j] == FLUID:  # half of the fluid pair's potential to each (i is fluid)
-                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * self.lennard_jones_potential(r2)
+                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * self.lennard_jones_potential(r2, self.lennard_jones_radius)
 
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):

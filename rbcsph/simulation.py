@@ -129,6 +129,8 @@ class Simulation:
                                  artificial_pressure_exponent=n.artificial_pressure_exponent,
                                  lennard_jones_strength=self._lennard_jones_strength(),
                                  lennard_jones_radius=n.lennard_jones_range * g.spacing,
+                                 lennard_jones_wall_radius=(n.lennard_jones_wall_range or n.lennard_jones_range)
+                                 * g.spacing,
                                  lennard_jones_fluid=n.lennard_jones_pairs == "all")  # fmt: skip
         limits = TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number,
                                 fixed_dt=n.dt)  # fmt: skip

@@ -117,3 +117,30 @@ def test_energy_budget_closes(barrier):
     throughput = abs(heat["bottom"])
     assert throughput > 0
     assert abs(change - supplied) < 0.01 * throughput, f"dE = {change:.4e} J, plates gave {supplied:.4e} J"
+
+
+def test_wall_barrier_radius_acts_on_force_and_potential():
+    """numerics.lennard_jones_wall_range widens the barrier of the fluid-wall pairs
+    only: a fluid particle 0.75 dr from a wall particle feels it (force and
+    potential) with r0 = dr, and not with the 0.5 dr default."""
+    results = {}
+    for label, extra in (("default", []), ("wide", ["numerics.lennard_jones_wall_range=1.0"])):
+        case = case_from_dict(case_dict("quickstart.toml"), "barrier",
+                              ["resolution.particles_per_height=12", "initial.settle_time=0.0", *extra])  # fmt: skip
+        sim = Simulation(case, write=False)
+        solver, spacing = sim.solver, sim.geometry.spacing  # r0 = range x spacing
+        kind, position = solver.particles.get("kind"), solver.particles.get("position")
+        bottom = np.flatnonzero((kind != 0) & (position[:, -1] < 0.0))
+        wall = bottom[np.argmax(position[bottom, -1])]  # in the bottom plate's first layer
+        fluid = np.flatnonzero(kind == 0)
+        mover = fluid[np.argmin(np.linalg.norm(position[fluid] - position[wall], axis=1))]
+        identity = solver.particles.get("identity")[mover]
+        position[mover] = position[wall] + np.array([0.0, 0.75 * spacing])
+        solver.particles.set("position", position)
+        solver.cells.build(solver.particles)
+        solver.refresh()
+        where = int(np.flatnonzero(solver.particles.get("identity") == identity)[0])
+        results[label] = (solver.physics.energy_terms()[where, 3], solver.particles.get("acceleration")[where, -1])
+    (potential_default, lift_default), (potential_wide, lift_wide) = results["default"], results["wide"]
+    assert potential_wide > potential_default  # the barrier's potential is counted
+    assert lift_wide > lift_default  # and it pushes the particle away from the wall
