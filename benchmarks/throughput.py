@@ -85,10 +85,15 @@ def profile_options(profile: str) -> dict:
     """PhysicsOptions of a PROFILES entry (spacing 1 m, c = 1 m/s)."""
     if profile == "bare":
         return {}
-    if profile == "defaults":
-        # numerics defaults: artificial_pressure 0.2, D = 0.025 c^2, r0 = 0.5 dr, all pairs
-        return {"particle_spacing": 1.0, "artificial_pressure": 0.2, "lennard_jones_strength": 0.025,
-                "lennard_jones_radius": 0.5, "lennard_jones_fluid": True}  # fmt: skip
+    if profile == "defaults":  # the case files' numerics defaults, as Simulation maps them
+        from rbcsph.case import Numerics
+        from rbcsph.simulation import LENNARD_JONES_STRENGTH_OVER_C2
+
+        n = Numerics()
+        return {"particle_spacing": 1.0, "artificial_pressure": n.artificial_pressure,
+                "artificial_pressure_exponent": n.artificial_pressure_exponent,
+                "lennard_jones_strength": LENNARD_JONES_STRENGTH_OVER_C2 * 1.0**2,
+                "lennard_jones_radius": n.lennard_jones_range, "lennard_jones_fluid": n.lennard_jones_pairs == "all"}  # fmt: skip
     raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
 
 

@@ -45,11 +45,6 @@ class WendlandC2:
     def __repr__(self):
         return f"WendlandC2(dim={self.dim}, h={self.h:.6g} m, support={self.support:.6g} m)"
 
-    def value_at(self, r: float) -> float:
-        """W(r) [1/m^d] in Python, for constants of the Taichi code."""
-        q = r / self.h
-        return self.coefficient * max(1.0 - 0.5 * q, 0.0) ** 4 * (1.0 + 2.0 * q)
-
     # Both functions are branch-free (t clamped at 0 beyond the support, where they
     # are exactly 0), so that neighbour loops calling them can be vectorised.
     @ti.func

@@ -143,7 +143,7 @@ class Physics:
         # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
         self.inverse_spacing_kernel = 0.0
         if options.artificial_pressure > 0.0:
-            self.inverse_spacing_kernel = 1.0 / kernel.value_at(options.particle_spacing)
+            self.inverse_spacing_kernel = 1.0 / float(kernel.evaluate([options.particle_spacing])["value"][0])
 
     @ti.func
     def pressure_shift(self, x):
@@ -458,7 +458,8 @@ class Physics:
                 acc[0] += self.lennard_jones_potential(r2, self.lennard_jones_wall_radius)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
             if p.kind[j] == FLUID:  # half of the fluid pair's potential to each (i is fluid)
-                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * self.lennard_jones_potential(r2, self.lennard_jones_radius)
+                phi = self.lennard_jones_potential(r2, self.lennard_jones_radius)
+                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * phi
 
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):

@@ -91,8 +91,9 @@ def serial_loops() -> bool:
     """Whether the particle loops should run serially in the calling thread: on the
     CPU with one thread. A parallel loop costs ~0.1 ms of thread-pool dispatch even
     for one worker (measured: 114-138 us for 1000 elements against 14 us serialized),
-    ~1 ms per step over the step's loops: 15 % of a step at 10k particles. Results do
-    not depend on it (every pass gathers; reductions are per block)."""
+    ~1 ms per step over the step's loops: 15 % of a step at 10k particles. Results
+    agree with the parallel loops to round-off, not bitwise: LLVM compiles the
+    serial loops differently (docs/performance.md)."""
     return _current is not None and _current.arch == "cpu" and _current.threads == 1
 
 

@@ -51,6 +51,9 @@ def _git_commit() -> str | None:
 #: Smallest pair distance over dr below which a run is reported as clumped: two
 #: particles that close have lost the kernel's repulsion (W'(0) = 0) and may stick.
 CLUMPING_LIMIT = 0.1
+#: Automatic Lennard-Jones strength D / c^2 (Monaghan's 5 g H for a dam break is
+#: ~0.025 c^2 at his c^2 = 200 g H).
+LENNARD_JONES_STRENGTH_OVER_C2 = 0.025
 
 
 def clumping_warning(closest: float | None) -> str | None:
@@ -129,20 +132,19 @@ class Simulation:
                                  artificial_pressure_exponent=n.artificial_pressure_exponent,
                                  lennard_jones_strength=self._lennard_jones_strength(),
                                  lennard_jones_radius=n.lennard_jones_range * g.spacing,
-                                 lennard_jones_wall_radius=(n.lennard_jones_wall_range or n.lennard_jones_range)
-                                 * g.spacing,
+                                 lennard_jones_wall_radius=(n.lennard_jones_wall_range or 0.0) * g.spacing,
                                  lennard_jones_fluid=n.lennard_jones_pairs == "all")  # fmt: skip
         limits = TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number,
                                 fixed_dt=n.dt)  # fmt: skip
         return SolverSettings(c.dim, self.smoothing_length, g.lower, g.upper, periodic, physics, limits)
 
     def _lennard_jones_strength(self) -> float:
-        """D of the optional wall barrier: given, or 0.025 c^2 (Monaghan's 5 g H
-        for a dam break is ~0.025 c^2 at his c^2 = 200 g H)."""
+        """D of the Lennard-Jones core and wall barrier: given, or
+        LENNARD_JONES_STRENGTH_OVER_C2 c^2."""
         n = self.case.numerics
         if not n.lennard_jones:
             return 0.0
-        return n.lennard_jones_strength or 0.025 * self.fluid.sound_speed**2
+        return n.lennard_jones_strength or LENNARD_JONES_STRENGTH_OVER_C2 * self.fluid.sound_speed**2
 
     def conduction_temperature(self, z: np.ndarray) -> np.ndarray:
         """The conductive profile T_hot - dT z / L, held at the plate values beyond them."""
