@@ -9,6 +9,13 @@ A.3, E.3). Cells are a fraction 1/k of the support along x (x_subdivision),
 which narrows each row range from 3 to (2k+1)/k supports. There is no
 per-particle neighbour capacity that could overflow.
 
+The passes visit pairs in one of two ways: gather (``for_each_neighbour``,
+``for_each_candidate``: each particle sums over its own neighbours, so every pair
+is evaluated twice, once from each side, and the loop over particles can run in
+parallel without atomics), or once (``for_each_pair_once``: each pair from the
+particle that has the other in the forward half of its stencil, both particles
+written; the loop must be serial). Once is 1.3x faster per pass on one thread.
+
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
 independent of the thread count (performance.md A.2.3). (With one thread every
@@ -160,7 +167,7 @@ class CellList:
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
     def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
-                    every: ti.template(), pad: ti.template(), limit):
+                    every: ti.template(), pad: ti.template(), limit, partner: ti.template()):
         # ``xi`` already carries the periodic image shift of this range, so the
         # inner loop needs no minimum-image arithmetic. A padded scan runs on past
         # ``end`` up to a multiple of ``pad`` candidates, but not past ``limit``,
@@ -173,9 +180,21 @@ class CellList:
             r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
             if ti.static(every):
-                pair(i, j, r_ij, r2, acc)
+                self._visit(i, j, r_ij, r2, pair, acc, partner)
             elif r2 < self.support * self.support:
-                pair(i, j, r_ij, r2, acc)
+                self._visit(i, j, r_ij, r2, pair, acc, partner)
+
+    @ti.func
+    def _visit(self, i, j, r_ij, r2, pair: ti.template(), acc: ti.template(), partner: ti.template()):
+        pair(i, j, r_ij, r2, acc)
+        if ti.static(len(partner) > 0):
+            # The same pair function seen from j: LLVM shares what the two calls
+            # have in common (the sqrt, W', the reciprocals), so a pair costs
+            # about 1.5 one-sided evaluations instead of 2.
+            acc_j = ti.Vector.zero(float, ti.static(len(partner)))
+            pair(j, i, -r_ij, r2, acc_j)
+            for k in ti.static(range(len(partner))):
+                partner[k][j] += acc_j[k]
 
     @ti.func
     def for_each_neighbour(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
@@ -186,7 +205,7 @@ class CellList:
 
         Valid only after :meth:`build` (particles in cell order).
         """
-        self._for_each(i, position, pair, acc, False, 1)
+        self._for_each(i, position, pair, acc, False, 1, ())
 
     @ti.func
     def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
@@ -200,22 +219,49 @@ class CellList:
         stencil, but an unpredictable branch per candidate costs more (the
         rates pass ran ~1.6x faster this way at 80k particles).
         """
-        self._for_each(i, position, pair, acc, True, pad)
+        self._for_each(i, position, pair, acc, True, pad, ())
+
+    @ti.func
+    def for_each_pair_once(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                           partner: ti.template(), every: ti.template() = False, pad: ti.template() = 1):
+        """Serial loops only: visit each unordered pair {i, j} of the stencil once, from
+        the particle that has the other in the forward half of its stencil (the rest of
+        its own row range after i, then the rows above). ``pair(i, j, r_ij, r2, acc)``
+        gives i's side into ``acc``; ``pair(j, i, -r_ij, r2, acc_j)`` gives j's side,
+        which is added to ``partner[k][j]`` (one scalar field per component of acc).
+        The self pair j == i is not visited. ``every`` True: every stencil candidate,
+        as :meth:`for_each_candidate` (``pair`` must give zero beyond the support).
+
+        Each pair is evaluated once instead of twice (once per particle, as the gather
+        loops do), but j is written to: only correct when the loop over i is serial,
+        which is why the gather loops stay the multi-threaded form.
+        """
+        self._for_each(i, position, pair, acc, every, pad, partner)
 
     @ti.func
     def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template(),
-                  pad: ti.template()):
+                  pad: ti.template(), partner: ti.template() = ()):
         xi = position[i]
         ci = self.cell_coordinates(xi)
+        own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
         # Runtime loops over rows and row parts, not ti.static ones: the pair code
         # is then compiled once per pass instead of once per row and part
         # (18 times in 3-D), which dominated the compile time.
-        for row_code in range(3 ** (self.dim - 1)):
+        for row_code in range(own_row if ti.static(len(partner) > 0) else 0, 3 ** (self.dim - 1)):
             row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
                 for part in range(2 if ti.static(self.periodic[0]) else 1):
                     begin, end, limit, image = self._row_part(ci[0], row, shifted, part)
-                    self._scan_range(i, image, begin, end, position, pair, acc, every, pad, limit)
+                    if ti.static(len(partner) > 0):
+                        # Pairs once: in the own row only the candidates after i, and
+                        # across a periodic x seam only the cells to the right (those
+                        # to the left see i across the seam on their right).
+                        if row_code == own_row:
+                            if part == 0:
+                                begin = i + 1
+                            elif ci[0] - self.x_reach < 0:
+                                end = begin
+                    self._scan_range(i, image, begin, end, position, pair, acc, every, pad, limit, partner)
 
     @ti.func
     def _stencil_row(self, ci, xi, row_code):
@@ -312,6 +358,34 @@ class CellList:
         padded to multiples of ``pad``), with a branch-free support test in the pair."""
         out = np.zeros((self.capacity, 3), dtype=np.float64)
         self._candidate_signatures(particles.position, out, pad)
+        return out
+
+    @ti.kernel
+    def _pair_once_signatures(self, position: ti.template(), out: ti.types.ndarray(), partner: ti.template(),
+                              every: ti.template(), pad: ti.template()):
+        for k in ti.static(range(3)):
+            for i in range(self.capacity):
+                partner[k][i] = 0.0
+        ti.loop_config(serialize=True)
+        for i in range(self.capacity):
+            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+            if ti.static(every):
+                self.for_each_pair_once(i, position, self._collect_candidate, acc, partner, True, pad)
+            else:
+                self.for_each_pair_once(i, position, self._collect_pair, acc, partner)
+            for k in ti.static(range(3)):
+                out[i, k] = acc[k]
+        for i in range(self.capacity):
+            for k in ti.static(range(3)):
+                out[i, k] += partner[k][i]
+
+    def pair_once_signatures(self, particles, every: bool = False, pad: int = 1) -> np.ndarray:
+        """:meth:`neighbour_signatures` through :meth:`for_each_pair_once`: i's side and
+        the partners' sides of the pairs visited, summed per particle; the self pair is
+        not visited, so a neighbour signature is this plus (1, i, i^2)."""
+        out = np.zeros((self.capacity, 3), dtype=np.float64)
+        partner = tuple(ti.field(ti.f64, self.capacity) for _ in range(3))
+        self._pair_once_signatures(particles.position, out, partner, every, pad)
         return out
 
     def neighbour_counts(self, particles) -> np.ndarray:

@@ -105,7 +105,7 @@ class ParticleSet:
 
     def _allocate(self, spec: FieldSpec):
         if spec.shape == "vector":
-            return ti.Vector.field(self.dim, float, self.count)
+            return ti.Vector.field(self.dim, float, self.count, layout=ti.Layout.SOA)
         return ti.field(ti.i32 if spec.dtype == "int" else float, self.count)
 
     def __repr__(self):

@@ -1,9 +1,15 @@
 """The SPH passes of one step: density and state, then the fused rates pass.
 
-Every pass is a gather loop over the cell list's single neighbour iterator;
-each physical term is one pair ``ti.func`` written symmetrically in (a, b), so
-that momentum and energy are conserved to round-off without atomics
-(physics.md §2, §3). Equation numbers refer to the thesis.
+Each physical term is one pair ``ti.func`` giving particle a's side of the pair
+(a, b), written symmetrically in (a, b), so that momentum and energy are conserved
+to round-off without atomics (physics.md §2, §3). With several threads every pass
+is a gather loop over the cell list's neighbour iterator: each pair is evaluated
+from both sides. With one thread (serial loops) the density and rates passes visit
+each pair once (``CellList.for_each_pair_once``) and apply the same pair function
+from both sides there, writing b's side to scratch fields: the two calls share the
+sqrt, W' and the reciprocals, and the pass costs about 0.75 of the gather pass
+(docs/performance.md). Both forms agree to round-off (tests/test_pairs_once.py).
+Equation numbers refer to the thesis.
 """
 
 
@@ -18,9 +24,12 @@ CONDUCTION_FORMS = ("pairwise", "two_step", "off")
 
 # The branch-free rates scan is padded to a multiple of 4 candidates (zero terms past
 # the support, see CellList._scan_range): LLVM's f64 vector loop there is 4 lanes wide
-# and not interleaved, so a row then needs no scalar remainder (4-5 % off the pass;
-# padding the density scan to its 4 x 4 loop cost 5 %; docs/performance.md).
+# and not interleaved, so a row then needs no scalar remainder (4-5 % off the pass).
+# The gather density scan is not padded (padding it to its 4 x 4 loop cost 5 %); the
+# pairs-once density scan is, to 4 (density pass 7.2-7.7 -> 6.7-6.8 ms at 80k; 8 and
+# 16 were slower; docs/performance.md).
 RATES_SCAN_PAD = 4
+DENSITY_ONCE_SCAN_PAD = 4
 
 
 @dataclass(frozen=True)
@@ -119,7 +128,8 @@ class Physics:
     only p_background plus the dynamic pressure.
     """
 
-    def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions):
+    def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions,
+                 pairs_once: bool | None = None):
         if len(options.gravity) != particles.dim:
             raise ValueError(f"gravity must have {particles.dim} components, got {options.gravity}")
         self.particles = particles
@@ -138,6 +148,16 @@ class Physics:
         )
         self.viscous_factor = float(self.dim + 2)
         self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        # One thread: each pair evaluated once, both particles written (serial loops,
+        # CellList.for_each_pair_once). Several: gather loops, each pair seen from both
+        # sides. ``pairs_once`` forces either (the pairs-once loops are always
+        # serialized, so they are correct, if slow, with any thread count).
+        self.pairs_once = self.serial_loops if pairs_once is None else bool(pairs_once)
+        # One scalar field per component of the rates accumulator (the density pass uses
+        # the first two): j's side of each pair, when pairs are visited once.
+        self._partner = ()
+        if self.pairs_once:
+            self._partner = tuple(ti.field(float, particles.count) for _ in range(2 * self.dim + 1))
         self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
         self.lennard_jones_wall_radius = float(options.lennard_jones_wall_radius or self.lennard_jones_radius)
         # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
@@ -179,25 +199,51 @@ class Physics:
         particles keep the density, pressure and temperature they were given.
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
         p = self.particles
-        ti.loop_config(serialize=self.serial_loops)
-        for i in range(p.count):
-            if p.kind[i] == FLUID:
+        if ti.static(self.pairs_once):
+            sums = ti.static(self._partner[:2])
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
+                for k in ti.static(range(2)):
+                    sums[k][i] = 0.0
+            # Wall particles visit their pairs too: a fluid-wall pair may be theirs to visit.
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
                 acc = ti.Vector([0.0, 0.0])
-                self.cells.for_each_candidate(i, p.position, self.density_pair, acc)
-                rho = acc[0]
-                p.wall_neighbours[i] = ti.cast(acc[1], ti.i32)
-                s = p.entropy_predicted[i] / p.mass[i]
-                temperature = self.eos.temperature(rho, s)
-                p.density[i] = rho
-                p.pressure[i] = self.eos.pressure(rho, s)
-                p.temperature[i] = temperature
-                p.sound_speed[i] = ti.sqrt(ti.max(self.eos.sound_speed_sq(rho, s), 0.0))
-                p.viscosity[i] = self.transport.viscosity(temperature)
-                p.conductivity[i] = self.transport.conductivity(temperature)
-            # Per-particle factors of the pair terms, so that the pair loop divides less.
-            rho_i = p.density[i]
-            p.volume[i] = p.mass[i] / rho_i
-            p.pressure_term[i] = (p.pressure[i] + self.pressure_shift(p.position[i])) / (rho_i * rho_i)
+                self.density_pair(i, i, ti.Vector.zero(float, self.dim), 0.0, acc)  # the self term
+                self.cells.for_each_pair_once(i, p.position, self.density_pair, acc, sums, True,
+                                              DENSITY_ONCE_SCAN_PAD)
+                for k in ti.static(range(2)):
+                    sums[k][i] += acc[k]
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
+                self._finish_density(i, sums[0][i], sums[1][i])
+        else:
+            ti.loop_config(serialize=self.serial_loops)
+            for i in range(p.count):
+                acc = ti.Vector([0.0, 0.0])
+                if p.kind[i] == FLUID:
+                    self.cells.for_each_candidate(i, p.position, self.density_pair, acc)
+                self._finish_density(i, acc[0], acc[1])
+
+    @ti.func
+    def _finish_density(self, i, rho, wall_count):
+        """The EOS and transport update of a fluid particle from its summed density, and
+        every particle's per-particle pair factors."""
+        p = self.particles
+        if p.kind[i] == FLUID:
+            p.wall_neighbours[i] = ti.cast(wall_count, ti.i32)
+            s = p.entropy_predicted[i] / p.mass[i]
+            temperature = self.eos.temperature(rho, s)
+            p.density[i] = rho
+            p.pressure[i] = self.eos.pressure(rho, s)
+            p.temperature[i] = temperature
+            p.sound_speed[i] = ti.sqrt(ti.max(self.eos.sound_speed_sq(rho, s), 0.0))
+            p.viscosity[i] = self.transport.viscosity(temperature)
+            p.conductivity[i] = self.transport.conductivity(temperature)
+        # Per-particle factors of the pair terms, so that the pair loop divides less.
+        rho_i = p.density[i]
+        p.volume[i] = p.mass[i] / rho_i
+        p.pressure_term[i] = (p.pressure[i] + self.pressure_shift(p.position[i])) / (rho_i * rho_i)
 
     # -- two-step conduction, first step: q_a = -lambda grad T (1.36) -----------------------
     @ti.func
@@ -398,25 +444,55 @@ class Physics:
     def update_rates(self):
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
         p = self.particles
-        ti.loop_config(serialize=self.serial_loops)
-        for i in range(p.count):
-            # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
-            acc = ti.Vector.zero(float, 2 * self.dim + 1)
-            # Most fluid particles see no wall: the vectorisable loop (needs the
-            # wall counts of update_density_and_state, which always runs first).
-            if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-                self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD)
-            else:
-                self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
-            acceleration = ti.Vector.zero(float, self.dim)
-            if p.kind[i] == FLUID:
-                viscous_scale = p.volume[i] / p.mass[i]
-                for d in ti.static(range(self.dim)):
-                    acceleration[d] = acc[d] + viscous_scale * acc[self.dim + 1 + d] + self.gravity[d]
-                if ti.static(len(self.reference_polynomial) > 1):
-                    acceleration[self.dim - 1] -= self.reference_gradient(p.position[i]) / p.density[i]
-            p.acceleration[i] = acceleration
-            p.entropy_rate[i] = acc[self.dim] / p.temperature[i]
+        # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
+        if ti.static(self.pairs_once):
+            sums = ti.static(self._partner)
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
+                for k in ti.static(range(2 * self.dim + 1)):
+                    sums[k][i] = 0.0
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
+                acc = ti.Vector.zero(float, 2 * self.dim + 1)
+                # A fluid particle without wall neighbours: all its pairs are fluid-fluid,
+                # the branch-free form (needs the wall counts of update_density_and_state).
+                if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
+                    self.cells.for_each_pair_once(i, p.position, self.fluid_rates_pair, acc, sums, True,
+                                                  RATES_SCAN_PAD)
+                else:
+                    self.cells.for_each_pair_once(i, p.position, self.rates_pair, acc, sums)
+                for k in ti.static(range(2 * self.dim + 1)):
+                    sums[k][i] += acc[k]
+            ti.loop_config(serialize=True)
+            for i in range(p.count):
+                acc = ti.Vector.zero(float, 2 * self.dim + 1)
+                for k in ti.static(range(2 * self.dim + 1)):
+                    acc[k] = sums[k][i]
+                self._finish_rates(i, acc)
+        else:
+            ti.loop_config(serialize=self.serial_loops)
+            for i in range(p.count):
+                acc = ti.Vector.zero(float, 2 * self.dim + 1)
+                # Most fluid particles see no wall: the vectorisable loop (needs the
+                # wall counts of update_density_and_state, which always runs first).
+                if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
+                    self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD)
+                else:
+                    self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
+                self._finish_rates(i, acc)
+
+    @ti.func
+    def _finish_rates(self, i, acc):
+        p = self.particles
+        acceleration = ti.Vector.zero(float, self.dim)
+        if p.kind[i] == FLUID:
+            viscous_scale = p.volume[i] / p.mass[i]
+            for d in ti.static(range(self.dim)):
+                acceleration[d] = acc[d] + viscous_scale * acc[self.dim + 1 + d] + self.gravity[d]
+            if ti.static(len(self.reference_polynomial) > 1):
+                acceleration[self.dim - 1] -= self.reference_gradient(p.position[i]) / p.density[i]
+        p.acceleration[i] = acceleration
+        p.entropy_rate[i] = acc[self.dim] / p.temperature[i]
 
     def compute(self) -> None:
         """Density and state, then rates; the particles must be in cell order."""

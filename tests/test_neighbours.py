@@ -79,6 +79,12 @@ def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision
         for pad in (1, 16):  # the branch-free scan, plain and padded past the row ranges
             got = cells.candidate_signatures(particles, pad)
             np.testing.assert_array_equal(got, expected, err_msg=f"candidate scan, pad {pad}, {name}")
+        # Pairs once: i's side and the partners' sides add up to the neighbour set
+        # without the self pair, with the support test and branch-free (padded).
+        own = np.stack([np.ones(COUNT), np.arange(COUNT), np.arange(COUNT) ** 2.0], axis=1)
+        for every, pad in ((False, 1), (True, 4)):
+            got = cells.pair_once_signatures(particles, every, pad) + own
+            np.testing.assert_array_equal(got, expected, err_msg=f"pairs once, every {every}, pad {pad}, {name}")
         counts, table = cells.neighbour_table(particles, 400)
         np.testing.assert_array_equal(counts, expected[:, 0], err_msg=f"cell scan, {name}")
 

@@ -1,0 +1,110 @@
+"""The pairs-once passes (one thread) against the gather passes (several threads).
+
+With one CPU thread the density and rates passes visit each pair once and apply
+the pair functions from both sides (``Physics(pairs_once=True)``); otherwise
+every particle gathers over its own neighbours. The physics is the same, so on
+the same particle state the two must agree to round-off: density, wall counts,
+pressure factors, accelerations and entropy rates (plates included), in a walled
+convection cell with the anti-clumping terms and in a 3-D periodic box with the
+two-step conduction. The cell-level visit (each pair exactly once) is checked
+against brute force in test_neighbours.py.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rbcsph.boxes import periodic_box
+from rbcsph.case import load_case
+from rbcsph.eos import IsobaricEOS, LinearLaw
+from rbcsph.integrator import TimeStepLimits
+from rbcsph.physics import Physics, PhysicsOptions
+from rbcsph.simulation import Simulation
+from rbcsph.transport import ConstantTransport
+
+CASES = Path(__file__).parents[1] / "cases"
+FIELDS = ("density", "wall_neighbours", "pressure_term", "acceleration", "entropy_rate")
+# Measured: at most 8e-14 of each field's largest value (summation order differs).
+TOLERANCE = 1e-12
+
+
+def both_ways(solver):
+    """The fields above from the pairs-once and the gather passes on the solver's state."""
+    p, physics = solver.particles, solver.physics
+    results = {}
+    for once in (True, False):
+        Physics(p, solver.cells, physics.kernel, physics.eos, physics.transport, physics.options,
+                pairs_once=once).compute()
+        results[once] = {name: p.get(name) for name in FIELDS}
+    return results[True], results[False]
+
+
+def assert_agree(once, gather, context):
+    for name in FIELDS:
+        scale = np.abs(gather[name]).max()
+        assert scale > 0 or name == "wall_neighbours", name
+        error = np.abs(once[name] - gather[name]).max() / (scale or 1.0)
+        assert error < TOLERANCE, f"{context}: {name} differs by {error:.2e} of its largest value"
+
+
+def test_walled_cell_with_anti_clumping_terms():
+    """The convection cell (plates, side walls, artificial pressure, Lennard-Jones
+    core and wall barrier) after some convecting steps: every wall branch of the
+    rates pair is exercised from both sides."""
+    case = load_case(CASES / "quickstart.toml", ["resolution.particles_per_height=16", "cell.sides=walls",
+                                                 "initial.settle_time=0.0"])  # fmt: skip
+    simulation = Simulation(case, write=False)
+    simulation.solver.run(steps=30)
+    once, gather = both_ways(simulation.solver)
+    kind = simulation.solver.particles.get("kind")
+    assert (gather["wall_neighbours"][kind == 0] > 0).any() and (gather["wall_neighbours"][kind == 0] == 0).any()
+    assert np.abs(gather["entropy_rate"][kind != 0]).max() > 0  # the plates exchange heat
+    assert_agree(once, gather, "walled cell")
+
+
+@pytest.fixture(scope="module")
+def box_3d():
+    eos = IsobaricEOS(
+        LinearLaw(density=1.0, expansion=0.05, heat_capacity=1.0, reference_temperature=1.0),
+        pressure=1.0,
+        sound_speed=1.0,
+    )
+    solver = periodic_box(
+        eos,
+        ConstantTransport(0.02, 0.02),
+        (9, 9, 9),  # 3 cells along y and z: the smallest periodic stencil
+        spacing=1.0,
+        temperature=lambda x: 1.0 + 0.1 * np.sin(2 * np.pi * x[:, 0] / 12.0),
+        velocity=lambda x: 0.05 * np.random.default_rng(2).standard_normal(x.shape),
+        jitter_fraction=0.2,
+        seed=4,
+        physics=PhysicsOptions(gravity=(0.0, 0.0, 0.0), background_pressure=-0.02, conduction="two_step",
+                               particle_spacing=1.0, artificial_pressure=0.2, lennard_jones_strength=0.025,
+                               lennard_jones_radius=0.6, lennard_jones_fluid=True),  # fmt: skip
+        time_step=TimeStepLimits(fixed_dt=0.05),
+    )
+    solver.run(steps=5)
+    return solver
+
+
+def test_periodic_3d_box_two_step_conduction(box_3d):
+    """3-D rows (four forward rows of eight), the periodic seams on every axis,
+    the two-step conduction and the fluid Lennard-Jones core."""
+    once, gather = both_ways(box_3d)
+    assert_agree(once, gather, "3-D periodic box")
+    # Pairwise forces: zero net force on a periodic box, to round-off.
+    mass = box_3d.particles.get("mass")
+    net = (mass[:, None] * once["acceleration"]).sum(axis=0)
+    assert np.abs(net).max() < 1e-12 * (mass[:, None] * np.abs(once["acceleration"])).sum()
+
+
+@pytest.mark.parametrize("serial", [True, False])
+def test_default_follows_the_loop_mode(serial, box_3d, monkeypatch):
+    """Pairs once exactly when the loops are serial (one thread)."""
+    import rbcsph.physics
+
+    monkeypatch.setattr(rbcsph.physics, "serial_loops", lambda: serial)
+    physics = box_3d.physics
+    made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
+    assert made.pairs_once is serial
