@@ -14,7 +14,8 @@ The passes visit pairs in one of two ways: gather (``for_each_neighbour``,
 is evaluated twice, once from each side, and the loop over particles can run in
 parallel without atomics), or once (``for_each_pair_once``: each pair from the
 particle that has the other in the forward half of its stencil, both particles
-written; the loop must be serial). Once is 1.3x faster per pass on one thread.
+written; in parallel only through ``for_each_particle_in_stripes``). Once is about
+1.3x faster per pass.
 
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
@@ -30,8 +31,21 @@ import taichi as ti
 
 from .runtime import serial_loops
 
+
+@ti.func
+def particle_index(i):
+    """The default ``load`` of the neighbour loops: pair functions receive indices."""
+    return i
+
+
 #: Default CellList x_subdivision (measured in docs/performance.md).
 X_SUBDIVISION = 4
+
+#: Pairs-once passes run in stripes of cell layers along the last axis, half of
+#: them at a time (see CellList.for_each_particle_in_stripes): at most this many
+#: stripes per half, for balance between threads.
+STRIPES_PER_PHASE = 8
+STRIPE_SLOT = 1024
 
 
 @ti.data_oriented
@@ -88,6 +102,10 @@ class CellList:
         self.cell_count = int(np.prod(self.cells))
         self.capacity = capacity
         self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        # Stripes of whole cell layers along the last (slowest) axis; an even number,
+        # each at least one layer thick, or a single stripe (see for_each_particle_in_stripes).
+        self.layers = self.cells[-1]
+        self.stripes = 1 if self.layers < 2 else 2 * min(STRIPES_PER_PHASE, self.layers // 2)
         self.start = ti.field(ti.i32, self.cell_count + 1)
         self.fill = ti.field(ti.i32, self.cell_count)
         self.cell_of_particle = ti.field(ti.i32, capacity)
@@ -164,10 +182,43 @@ class CellList:
         self._bin(particles.position)
         particles.permute(self.order)
 
+    # -- pairs-once passes in stripes ---------------------------------------------------
+    @ti.func
+    def stripe_range(self, stripe):
+        """Particle index range [begin, end) of stripe ``stripe`` (valid after :meth:`build`)."""
+        layer_cells = self.cell_count // self.layers
+        first = stripe * self.layers // self.stripes
+        last = (stripe + 1) * self.layers // self.stripes
+        return self.start[first * layer_cells], self.start[last * layer_cells]
+
+    @ti.func
+    def for_each_particle_in_stripes(self, body: ti.template(), context: ti.template()):
+        """Call ``body(i, context)`` for every particle, in parallel where that is safe for a
+        pairs-once pass (:meth:`for_each_pair_once`): a particle writes to partners in
+        its own cell layer and the next one up, so stripes of layers run in two phases,
+        the even stripes and then the odd ones; in one phase no two stripes write to
+        the same particle (each is at least one layer thick, and their number is even,
+        so across a periodic seam the last stripe meets the first in the other phase).
+        Inside a stripe the particles run in order, and the stripes do not depend on
+        the number of threads, so neither do the sums. Call from a kernel's top level
+        (the loops here are the kernel's parallel loops).
+        """
+        for phase in ti.static(range(2 if self.stripes > 1 else 1)):
+            # Taichi's CPU backend splits a parallel range into one block per thread,
+            # but no block shorter than 512 iterations (seen in the generated code;
+            # block_dim is ignored): over range(stripes) one thread took them all.
+            # One stripe every STRIPE_SLOT iterations spreads them over the threads.
+            ti.loop_config(serialize=self.serial_loops)
+            for slot in range((self.stripes - phase + 1) // 2 * STRIPE_SLOT):
+                if slot % STRIPE_SLOT == 0:
+                    begin, end = self.stripe_range(2 * (slot // STRIPE_SLOT) + phase)
+                    for i in range(begin, end):
+                        body(i, context)
+
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
-    def _scan_range(self, i, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
-                    every: ti.template(), pad: ti.template(), limit, partner: ti.template()):
+    def _scan_range(self, i, a, xi, begin, end, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                    every: ti.template(), pad: ti.template(), limit, partner: ti.template(), load: ti.template()):
         # ``xi`` already carries the periodic image shift of this range, so the
         # inner loop needs no minimum-image arithmetic. A padded scan runs on past
         # ``end`` up to a multiple of ``pad`` candidates, but not past ``limit``,
@@ -180,36 +231,41 @@ class CellList:
             r_ij = xi - position[j]
             r2 = r_ij.norm_sqr()
             if ti.static(every):
-                self._visit(i, j, r_ij, r2, pair, acc, partner)
+                self._visit(a, j, r_ij, r2, pair, acc, partner, load)
             elif r2 < self.support * self.support:
-                self._visit(i, j, r_ij, r2, pair, acc, partner)
+                self._visit(a, j, r_ij, r2, pair, acc, partner, load)
 
     @ti.func
-    def _visit(self, i, j, r_ij, r2, pair: ti.template(), acc: ti.template(), partner: ti.template()):
-        pair(i, j, r_ij, r2, acc)
+    def _visit(self, a, j, r_ij, r2, pair: ti.template(), acc: ti.template(), partner: ti.template(),
+               load: ti.template()):
+        b = load(j)
+        pair(a, b, r_ij, r2, acc)
         if ti.static(len(partner) > 0):
             # The same pair function seen from j: LLVM shares what the two calls
             # have in common (the sqrt, W', the reciprocals), so a pair costs
             # about 1.5 one-sided evaluations instead of 2.
             acc_j = ti.Vector.zero(float, ti.static(len(partner)))
-            pair(j, i, -r_ij, r2, acc_j)
+            pair(b, a, -r_ij, r2, acc_j)
             for k in ti.static(range(len(partner))):
-                partner[k][j] += acc_j[k]
+                partner[k][j] = partner[k][j] + acc_j[k]  # not +=: no atomic (stripes)
 
     @ti.func
-    def for_each_neighbour(self, i, position: ti.template(), pair: ti.template(), acc: ti.template()):
-        """Call ``pair(i, j, r_ij, r2, acc)`` for every j within the support of i
-        (including j == i, with r2 == 0); r_ij = x_i - x_j with the periodic wrap.
+    def for_each_neighbour(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
+                           load: ti.template() = particle_index):
+        """Call ``pair(load(i), load(j), r_ij, r2, acc)`` for every j within the support
+        of i (including j == i, with r2 == 0); r_ij = x_i - x_j with the periodic wrap.
         Gather only: ``pair`` must write to ``acc`` (a local passed by reference)
-        and never to particle j.
+        and never to particle j. ``load`` (default :func:`particle_index`: the index)
+        gives what the pair function needs of a particle; i's is loaded once, before
+        the scan, so that LLVM holds it in registers.
 
         Valid only after :meth:`build` (particles in cell order).
         """
-        self._for_each(i, position, pair, acc, False, 1, ())
+        self._for_each(i, position, pair, acc, False, 1, (), load)
 
     @ti.func
     def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
-                           pad: ti.template() = 1):
+                           pad: ti.template() = 1, load: ti.template() = particle_index):
         """As :meth:`for_each_neighbour`, but ``pair`` is called for every particle
         of the cell stencil, also beyond the support (r2 >= support^2), and must
         add exactly zero there (the kernel functions are zero there).
@@ -219,28 +275,33 @@ class CellList:
         stencil, but an unpredictable branch per candidate costs more (the
         rates pass ran ~1.6x faster this way at 80k particles).
         """
-        self._for_each(i, position, pair, acc, True, pad, ())
+        self._for_each(i, position, pair, acc, True, pad, (), load)
 
     @ti.func
     def for_each_pair_once(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
-                           partner: ti.template(), every: ti.template() = False, pad: ti.template() = 1):
-        """Serial loops only: visit each unordered pair {i, j} of the stencil once, from
+                           partner: ti.template(), every: ti.template() = False, pad: ti.template() = 1,
+                           load: ti.template() = particle_index):
+        """Visit each unordered pair {i, j} of the stencil once, from
         the particle that has the other in the forward half of its stencil (the rest of
-        its own row range after i, then the rows above). ``pair(i, j, r_ij, r2, acc)``
-        gives i's side into ``acc``; ``pair(j, i, -r_ij, r2, acc_j)`` gives j's side,
-        which is added to ``partner[k][j]`` (one scalar field per component of acc).
+        its own row range after i, then the rows above). ``pair(a, b, r_ij, r2, acc)``
+        (a = load(i), b = load(j), as in :meth:`for_each_neighbour`) gives i's side into
+        ``acc``; ``pair(b, a, -r_ij, r2, acc_j)`` gives j's side, which is added to
+        ``partner[k][j]`` (one scalar field per component of acc).
         The self pair j == i is not visited. ``every`` True: every stencil candidate,
         as :meth:`for_each_candidate` (``pair`` must give zero beyond the support).
 
         Each pair is evaluated once instead of twice (once per particle, as the gather
-        loops do), but j is written to: only correct when the loop over i is serial,
-        which is why the gather loops stay the multi-threaded form.
+        loops do), but j is written to: the loop over i must be serial, or run
+        through :meth:`for_each_particle_in_stripes`. With those writes in the loop,
+        LLVM cannot keep i's values in registers itself (they might alias), hence
+        ``load``: the pair loop vectorises only if ``pair`` reads nothing of i but ``a``.
         """
-        self._for_each(i, position, pair, acc, every, pad, partner)
+        self._for_each(i, position, pair, acc, every, pad, partner, load)
 
     @ti.func
     def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template(),
-                  pad: ti.template(), partner: ti.template() = ()):
+                  pad: ti.template(), partner: ti.template(), load: ti.template()):
+        a = load(i)
         xi = position[i]
         ci = self.cell_coordinates(xi)
         own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
@@ -261,7 +322,7 @@ class CellList:
                                 begin = i + 1
                             elif ci[0] - self.x_reach < 0:
                                 end = begin
-                    self._scan_range(i, image, begin, end, position, pair, acc, every, pad, limit, partner)
+                    self._scan_range(i, a, image, begin, end, position, pair, acc, every, pad, limit, partner, load)
 
     @ti.func
     def _stencil_row(self, ci, xi, row_code):
@@ -360,33 +421,35 @@ class CellList:
         self._candidate_signatures(particles.position, out, pad)
         return out
 
-    @ti.kernel
-    def _pair_once_signatures(self, position: ti.template(), out: ti.types.ndarray(), partner: ti.template(),
-                              every: ti.template(), pad: ti.template()):
+    @ti.func
+    def _signature_visit(self, i, context: ti.template()):
+        position, own, partner, every, pad = ti.static(context)
+        acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+        if ti.static(every):
+            self.for_each_pair_once(i, position, self._collect_candidate, acc, partner, True, pad)
+        else:
+            self.for_each_pair_once(i, position, self._collect_pair, acc, partner)
         for k in ti.static(range(3)):
-            for i in range(self.capacity):
+            own[k][i] = acc[k]
+
+    @ti.kernel
+    def _pair_once_signatures(self, context: ti.template()):
+        partner = ti.static(context[2])
+        for i in range(self.capacity):
+            for k in ti.static(range(3)):
                 partner[k][i] = 0.0
-        ti.loop_config(serialize=True)
-        for i in range(self.capacity):
-            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
-            if ti.static(every):
-                self.for_each_pair_once(i, position, self._collect_candidate, acc, partner, True, pad)
-            else:
-                self.for_each_pair_once(i, position, self._collect_pair, acc, partner)
-            for k in ti.static(range(3)):
-                out[i, k] = acc[k]
-        for i in range(self.capacity):
-            for k in ti.static(range(3)):
-                out[i, k] += partner[k][i]
+        self.for_each_particle_in_stripes(self._signature_visit, context)
 
     def pair_once_signatures(self, particles, every: bool = False, pad: int = 1) -> np.ndarray:
-        """:meth:`neighbour_signatures` through :meth:`for_each_pair_once`: i's side and
-        the partners' sides of the pairs visited, summed per particle; the self pair is
-        not visited, so a neighbour signature is this plus (1, i, i^2)."""
-        out = np.zeros((self.capacity, 3), dtype=np.float64)
-        partner = tuple(ti.field(ti.f64, self.capacity) for _ in range(3))
-        self._pair_once_signatures(particles.position, out, partner, every, pad)
-        return out
+        """:meth:`neighbour_signatures` through :meth:`for_each_pair_once` in stripes
+        (:meth:`for_each_particle_in_stripes`): i's side and the partners' sides of the
+        pairs visited, summed per particle; the self pair is not visited, so a
+        neighbour signature is this plus (1, i, i^2)."""
+        if not hasattr(self, "_signature_fields"):  # allocated once: new fields would recompile the kernel
+            self._signature_fields = tuple(tuple(ti.field(ti.f64, self.capacity) for _ in range(3)) for _ in range(2))
+        own, partner = self._signature_fields
+        self._pair_once_signatures((particles.position, own, partner, bool(every), int(pad)))
+        return np.stack([o.to_numpy() + q.to_numpy() for o, q in zip(own, partner)], axis=1)
 
     def neighbour_counts(self, particles) -> np.ndarray:
         """Number of particles within the support of each particle (self included)."""

@@ -2,13 +2,14 @@
 
 Each physical term is one pair ``ti.func`` giving particle a's side of the pair
 (a, b), written symmetrically in (a, b), so that momentum and energy are conserved
-to round-off without atomics (physics.md §2, §3). With several threads every pass
-is a gather loop over the cell list's neighbour iterator: each pair is evaluated
-from both sides. With one thread (serial loops) the density and rates passes visit
-each pair once (``CellList.for_each_pair_once``) and apply the same pair function
+to round-off without atomics (physics.md §2, §3). The density and rates passes
+visit each pair once (``CellList.for_each_pair_once``) and apply the pair function
 from both sides there, writing b's side to scratch fields: the two calls share the
-sqrt, W' and the reciprocals, and the pass costs about 0.75 of the gather pass
-(docs/performance.md). Both forms agree to round-off (tests/test_pairs_once.py).
+sqrt, W' and the reciprocals, and a pass costs about 0.75 of a gather pass, where
+each particle sums over its own neighbours and every pair is evaluated twice
+(docs/performance.md). Threads run stripes of cell layers that cannot write to the
+same particle (``CellList.for_each_particle_in_stripes``). The gather form stays as
+the reference (``pairs_once=False``; tests/test_pairs_once.py: equal to round-off).
 Equation numbers refer to the thesis.
 """
 
@@ -129,7 +130,7 @@ class Physics:
     """
 
     def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions,
-                 pairs_once: bool | None = None):
+                 pairs_once: bool = True):
         if len(options.gravity) != particles.dim:
             raise ValueError(f"gravity must have {particles.dim} components, got {options.gravity}")
         self.particles = particles
@@ -148,16 +149,22 @@ class Physics:
         )
         self.viscous_factor = float(self.dim + 2)
         self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
-        # One thread: each pair evaluated once, both particles written (serial loops,
-        # CellList.for_each_pair_once). Several: gather loops, each pair seen from both
-        # sides. ``pairs_once`` forces either (the pairs-once loops are always
-        # serialized, so they are correct, if slow, with any thread count).
-        self.pairs_once = self.serial_loops if pairs_once is None else bool(pairs_once)
+        # Each pair evaluated once, both particles written (CellList.for_each_pair_once,
+        # in stripes for threads); False: gather loops, each pair seen from both sides
+        # (the reference the tests compare with).
+        self.pairs_once = bool(pairs_once)
         # One scalar field per component of the rates accumulator (the density pass uses
         # the first two): j's side of each pair, when pairs are visited once.
         self._partner = ()
         if self.pairs_once:
             self._partner = tuple(ti.field(float, particles.count) for _ in range(2 * self.dim + 1))
+        # What the pair functions read of a particle (PairState, loaded by ``state``):
+        # the loops load i's once per particle, so that it stays in registers.
+        self.PairState = ti.types.struct(
+            index=ti.i32, kind=ti.i32, mass=float, volume=float, pressure_term=float, viscosity=float,
+            conductivity=float, temperature=float, velocity=ti.types.vector(self.dim, float),
+            heat_flux=ti.types.vector(self.dim, float),
+        )
         self.lennard_jones_radius = float(options.lennard_jones_radius or options.particle_spacing)
         self.lennard_jones_wall_radius = float(options.lennard_jones_wall_radius or self.lennard_jones_radius)
         # 1/W(dr) of the artificial pressure, so that its pair term multiplies.
@@ -183,13 +190,22 @@ class Physics:
             gradient = gradient * z + k * self.reference_polynomial[k]
         return gradient
 
+    @ti.func
+    def state(self, i):
+        """Particle i's PairState (the ``load`` of the pair loops); what a pair
+        function does not use is never loaded (LLVM drops the dead loads)."""
+        p = self.particles
+        return self.PairState(index=i, kind=p.kind[i], mass=p.mass[i], volume=p.volume[i],
+                              pressure_term=p.pressure_term[i], viscosity=p.viscosity[i],
+                              conductivity=p.conductivity[i], temperature=p.temperature[i],
+                              velocity=p.velocity_predicted[i], heat_flux=p.heat_flux[i])  # fmt: skip
+
     # -- density (1.21) and equation of state ------------------------------------------
     @ti.func
-    def density_pair(self, i, j, r_ij, r2, acc: ti.template()):
+    def density_pair(self, a, b, r_ab, r2, acc: ti.template()):
         """Branch-free, for every stencil candidate: W is 0 beyond the support."""
-        p = self.particles
-        acc[0] += p.mass[j] * self.kernel.value(ti.sqrt(r2))
-        near_wall = p.kind[j] != FLUID and r2 < self.cells.support * self.cells.support
+        acc[0] += b.mass * self.kernel.value(ti.sqrt(r2))
+        near_wall = b.kind != FLUID and r2 < self.cells.support * self.cells.support
         acc[1] += ti.select(near_wall, 1.0, 0.0)
 
     @ti.kernel
@@ -201,20 +217,13 @@ class Physics:
         p = self.particles
         if ti.static(self.pairs_once):
             sums = ti.static(self._partner[:2])
-            ti.loop_config(serialize=True)
+            ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 for k in ti.static(range(2)):
                     sums[k][i] = 0.0
             # Wall particles visit their pairs too: a fluid-wall pair may be theirs to visit.
-            ti.loop_config(serialize=True)
-            for i in range(p.count):
-                acc = ti.Vector([0.0, 0.0])
-                self.density_pair(i, i, ti.Vector.zero(float, self.dim), 0.0, acc)  # the self term
-                self.cells.for_each_pair_once(i, p.position, self.density_pair, acc, sums, True,
-                                              DENSITY_ONCE_SCAN_PAD)
-                for k in ti.static(range(2)):
-                    sums[k][i] += acc[k]
-            ti.loop_config(serialize=True)
+            self.cells.for_each_particle_in_stripes(self._density_once, sums)
+            ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 self._finish_density(i, sums[0][i], sums[1][i])
         else:
@@ -222,8 +231,18 @@ class Physics:
             for i in range(p.count):
                 acc = ti.Vector([0.0, 0.0])
                 if p.kind[i] == FLUID:
-                    self.cells.for_each_candidate(i, p.position, self.density_pair, acc)
+                    self.cells.for_each_candidate(i, p.position, self.density_pair, acc, 1, self.state)
                 self._finish_density(i, acc[0], acc[1])
+
+    @ti.func
+    def _density_once(self, i, sums: ti.template()):
+        acc = ti.Vector([0.0, 0.0])
+        a = self.state(i)
+        self.density_pair(a, a, ti.Vector.zero(float, self.dim), 0.0, acc)  # the self term
+        self.cells.for_each_pair_once(i, self.particles.position, self.density_pair, acc, sums, True,
+                                      DENSITY_ONCE_SCAN_PAD, self.state)
+        for k in ti.static(range(2)):
+            sums[k][i] = sums[k][i] + acc[k]  # not +=: no atomic (stripes)
 
     @ti.func
     def _finish_density(self, i, rho, wall_count):
@@ -293,99 +312,93 @@ class Physics:
         return beta
 
     @ti.func
-    def rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
+    def rates_pair(self, a, b, r_ab, r2, acc: ti.template()):
         """acc[:dim] += dv_a/dt contributions [m/s^2], acc[dim] += T_a dS_a/dt [W];
-        any kinds, j within the support."""
-        p = self.particles
-        fluid_i = p.kind[i] == FLUID
-        fluid_j = p.kind[j] == FLUID
-        if r2 > 0.0 and (fluid_i or fluid_j):
+        a, b PairStates of any kinds, b within the support."""
+        fluid_a = a.kind == FLUID
+        fluid_b = b.kind == FLUID
+        if r2 > 0.0 and (fluid_a or fluid_b):
             w = self.kernel.derivative_over_r(ti.sqrt(r2))  # W'_ab / r_ab <= 0
-            self._rates_terms(i, j, r_ij, r2, w, fluid_i, fluid_j, acc, True)
+            self._rates_terms(a, b, r_ab, r2, w, fluid_a, fluid_b, acc, True)
 
     @ti.func
-    def fluid_rates_pair(self, i, j, r_ij, r2, acc: ti.template()):
+    def fluid_rates_pair(self, a, b, r_ab, r2, acc: ti.template()):
         """rates_pair for a fluid particle without wall neighbours, branch-free for
         every stencil candidate (for_each_candidate): every term carries W', which
         is 0 beyond the support and set to 0 for r2 == 0 as rates_pair skips it."""
         w = ti.select(r2 > 0.0, self.kernel.derivative_over_r(ti.sqrt(r2)), 0.0)
-        self._rates_terms(i, j, r_ij, r2, w, True, True, acc, False)
+        self._rates_terms(a, b, r_ab, r2, w, True, True, acc, False)
 
     @ti.func
-    def _rates_terms(self, i, j, r_ij, r2, w, fluid_i, fluid_j, acc: ti.template(), walls: ti.template()):
+    def _rates_terms(self, a, b, r_ab, r2, w, fluid_a, fluid_b, acc: ti.template(), walls: ti.template()):
         """The pair terms of the rates; ``walls`` (static) False drops every wall branch."""
-        p = self.particles
-        volume_i, volume_j = p.volume[i], p.volume[j]
         beta = 1.0  # wall image factor, symmetric in the pair
         if ti.static(walls):
-            if not fluid_j:
-                beta = self.wall_factor(i, j)
-            elif not fluid_i:
-                beta = self.wall_factor(j, i)
+            if not fluid_b:
+                beta = self.wall_factor(a.index, b.index)
+            elif not fluid_a:
+                beta = self.wall_factor(b.index, a.index)
         # Entropic pressure force (1.32) per unit mass: -m_b (P_a/rho_a^2 + P_b/rho_b^2) W' e_ab.
         force = ti.Vector.zero(float, self.dim)
         if ti.static(self.options.pressure_force):
-            force = -p.mass[j] * (p.pressure_term[i] + p.pressure_term[j]) * w * r_ij
+            force = -b.mass * (a.pressure_term + b.pressure_term) * w * r_ab
         if ti.static(self.options.artificial_pressure > 0.0):
-            force += self.artificial_pressure_pair(i, j, r_ij, r2, w)
-        inv_r2, inv_lambda_sum = self._pair_reciprocals(i, j, r2)
+            force += self.artificial_pressure_pair(a, b, r_ab, r2, w)
+        inv_r2, inv_lambda_sum = self._pair_reciprocals(a, b, r2)
         if ti.static(walls and self.options.lennard_jones_strength > 0.0):
-            if fluid_i and not fluid_j:
-                force += self.lennard_jones_pair(r_ij, r2, inv_r2, self.lennard_jones_wall_radius)
+            if fluid_a and not fluid_b:
+                force += self.lennard_jones_pair(r_ab, r2, inv_r2, self.lennard_jones_wall_radius)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
-            if fluid_i and fluid_j:
-                force += self.fluid_pair_weight(i, j) * self.lennard_jones_pair(r_ij, r2, inv_r2,
+            if fluid_a and fluid_b:
+                force += self.fluid_pair_weight(a, b) * self.lennard_jones_pair(r_ab, r2, inv_r2,
                                                                                 self.lennard_jones_radius)
         heat = 0.0
         if ti.static(self.options.viscosity):
-            force_v, heat_v = self.viscous_pair(i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls)
+            force_v, heat_v = self.viscous_pair(a, b, r_ab, inv_r2, w, beta, walls)
             for d in ti.static(range(self.dim)):
                 acc[self.dim + 1 + d] += force_v[d]
             if ti.static(walls):
-                if fluid_i:
+                if fluid_a:
                     heat += heat_v
             else:
                 heat += heat_v
         if ti.static(self.options.conduction == "pairwise"):
-            heat += beta * self.conduction_pair(i, j, w, volume_i, volume_j, inv_lambda_sum)
+            heat += beta * self.conduction_pair(a, b, w, inv_lambda_sum)
         if ti.static(self.options.conduction == "two_step"):
             conducting = True
             if ti.static(walls):
-                conducting = p.kind[i] != ADIABATIC_WALL and p.kind[j] != ADIABATIC_WALL
+                conducting = a.kind != ADIABATIC_WALL and b.kind != ADIABATIC_WALL
             if conducting:
-                heat -= volume_i * volume_j * (p.heat_flux[i] + p.heat_flux[j]).dot(r_ij) * w
+                heat -= a.volume * b.volume * (a.heat_flux + b.heat_flux).dot(r_ab) * w
         for d in ti.static(range(self.dim)):
             acc[d] += force[d]
         acc[self.dim] += heat
 
     @ti.func
-    def _pair_reciprocals(self, i, j, r2):
+    def _pair_reciprocals(self, a, b, r2):
         """1/r^2 and 1/(lambda_a + lambda_b) from one division (division and sqrt
         bound the vectorised rates loop); a zero r2 or lambda sum stands in as 1
         (the terms are 0 there)."""
-        p = self.particles
         r2_safe = ti.select(r2 > 0.0, r2, 1.0)
         lambda_sum = 1.0
         if ti.static(self.options.conduction == "pairwise"):
-            lambda_sum = p.conductivity[i] + p.conductivity[j]
+            lambda_sum = a.conductivity + b.conductivity
             lambda_sum = ti.select(lambda_sum > 0.0, lambda_sum, 1.0)
         inverse = 1.0 / (r2_safe * lambda_sum)
         return lambda_sum * inverse, r2_safe * inverse
 
     @ti.func
-    def artificial_pressure_pair(self, i, j, r_ij, r2, w):
+    def artificial_pressure_pair(self, a, b, r_ab, r2, w):
         """Monaghan (2000) anti-clumping term, acting only where P < 0."""
-        p = self.particles
         epsilon = self.options.artificial_pressure
-        repulsion = epsilon * (ti.max(-p.pressure_term[i], 0.0) + ti.max(-p.pressure_term[j], 0.0))
+        repulsion = epsilon * (ti.max(-a.pressure_term, 0.0) + ti.max(-b.pressure_term, 0.0))
         f = self.kernel.value(ti.sqrt(r2)) * self.inverse_spacing_kernel
-        return -p.mass[j] * repulsion * f ** self.options.artificial_pressure_exponent * w * r_ij
+        return -b.mass * repulsion * f ** self.options.artificial_pressure_exponent * w * r_ab
 
     @ti.func
-    def fluid_pair_weight(self, i, j):
+    def fluid_pair_weight(self, a, b):
         """2 m_b / (m_a + m_b): per unit mass of a, a force symmetric in the pair."""
-        p = self.particles
-        return 2.0 * p.mass[j] / (p.mass[i] + p.mass[j])
+        return 2.0 * b.mass / (a.mass + b.mass)
 
     @ti.func
     def lennard_jones_potential(self, r2, r0):
@@ -407,7 +420,7 @@ class Physics:
         return ti.select((r2 > 0.0) & (r2 < r0 * r0), strength, 0.0) * r_ij
 
     @ti.func
-    def viscous_pair(self, i, j, r_ij, inv_r2, w, volume_i, volume_j, beta, walls: ti.template()):
+    def viscous_pair(self, a, b, r_ab, inv_r2, w, beta, walls: ti.template()):
         """Central-force viscosity (Espanol-Revenga; physics.md §3).
 
         F_a = 2(d+2) mu V_a V_b ((v_a - v_b).e) e W'/r, and the heat
@@ -417,28 +430,26 @@ class Physics:
         the fluid particle takes the whole dissipated power -v_a . F_a >= 0, so that
         energy stays exact with fixed walls.
         """
-        p = self.particles
-        mu = 0.5 * (p.viscosity[i] + p.viscosity[j])
-        v_ij = beta * (p.velocity_predicted[i] - p.velocity_predicted[j])
-        projection = v_ij.dot(r_ij)
+        mu = 0.5 * (a.viscosity + b.viscosity)
+        v_ab = beta * (a.velocity - b.velocity)
+        projection = v_ab.dot(r_ab)
         # common = (d+2) mu V_b (v_ab . r) W'/r^3: F_a / m_a = (V_a / m_a) 2 common r_ab.
-        common = self.viscous_factor * mu * volume_j * projection * w * inv_r2
-        heat = -common * volume_i * projection
+        common = self.viscous_factor * mu * b.volume * projection * w * inv_r2
+        heat = -common * a.volume * projection
         if ti.static(walls):
-            if p.kind[j] != FLUID:
-                heat = -2.0 * common * volume_i * p.velocity_predicted[i].dot(r_ij)
+            if b.kind != FLUID:
+                heat = -2.0 * common * a.volume * a.velocity.dot(r_ab)
         # Without the factor V_a / m_a, the same for every j: update_rates applies it
         # after the loop (written in the pair, LLVM re-associates it into a division per pair).
-        return (2.0 * common) * r_ij, heat
+        return (2.0 * common) * r_ab, heat
 
     @ti.func
-    def conduction_pair(self, i, j, w, volume_i, volume_j, inv_lambda_sum):
+    def conduction_pair(self, a, b, w, inv_lambda_sum):
         """One-step Fourier conduction: T_a dS_a/dt = sum_b 2 lambda_ab V_a V_b (T_a - T_b) W'/r,
         lambda_ab the harmonic mean (physics.md §3); the caller multiplies by the wall
         image factor. Zero against adiabatic walls (lambda = 0)."""
-        p = self.particles
-        lambda_ij = 2.0 * p.conductivity[i] * p.conductivity[j] * inv_lambda_sum
-        return 2.0 * lambda_ij * volume_i * volume_j * (p.temperature[i] - p.temperature[j]) * w
+        lambda_ab = 2.0 * a.conductivity * b.conductivity * inv_lambda_sum
+        return 2.0 * lambda_ab * a.volume * b.volume * (a.temperature - b.temperature) * w
 
     @ti.kernel
     def update_rates(self):
@@ -447,23 +458,12 @@ class Physics:
         # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
         if ti.static(self.pairs_once):
             sums = ti.static(self._partner)
-            ti.loop_config(serialize=True)
+            ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 for k in ti.static(range(2 * self.dim + 1)):
                     sums[k][i] = 0.0
-            ti.loop_config(serialize=True)
-            for i in range(p.count):
-                acc = ti.Vector.zero(float, 2 * self.dim + 1)
-                # A fluid particle without wall neighbours: all its pairs are fluid-fluid,
-                # the branch-free form (needs the wall counts of update_density_and_state).
-                if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-                    self.cells.for_each_pair_once(i, p.position, self.fluid_rates_pair, acc, sums, True,
-                                                  RATES_SCAN_PAD)
-                else:
-                    self.cells.for_each_pair_once(i, p.position, self.rates_pair, acc, sums)
-                for k in ti.static(range(2 * self.dim + 1)):
-                    sums[k][i] += acc[k]
-            ti.loop_config(serialize=True)
+            self.cells.for_each_particle_in_stripes(self._rates_once, sums)
+            ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 acc = ti.Vector.zero(float, 2 * self.dim + 1)
                 for k in ti.static(range(2 * self.dim + 1)):
@@ -476,10 +476,25 @@ class Physics:
                 # Most fluid particles see no wall: the vectorisable loop (needs the
                 # wall counts of update_density_and_state, which always runs first).
                 if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-                    self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD)
+                    self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD,
+                                                  self.state)
                 else:
-                    self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc)
+                    self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc, self.state)
                 self._finish_rates(i, acc)
+
+    @ti.func
+    def _rates_once(self, i, sums: ti.template()):
+        p = self.particles
+        acc = ti.Vector.zero(float, 2 * self.dim + 1)
+        # A fluid particle without wall neighbours: all its pairs are fluid-fluid, the
+        # branch-free form (needs the wall counts of update_density_and_state).
+        if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
+            self.cells.for_each_pair_once(i, p.position, self.fluid_rates_pair, acc, sums, True, RATES_SCAN_PAD,
+                                          self.state)
+        else:
+            self.cells.for_each_pair_once(i, p.position, self.rates_pair, acc, sums, False, 1, self.state)
+        for k in ti.static(range(2 * self.dim + 1)):
+            sums[k][i] = sums[k][i] + acc[k]  # not +=: no atomic (stripes)
 
     @ti.func
     def _finish_rates(self, i, acc):
@@ -526,16 +541,15 @@ class Physics:
 
     # -- energy bookkeeping -------------------------------------------------------------
     @ti.func
-    def wall_potential_pair(self, i, j, r_ij, r2, acc: ti.template()):
-        p = self.particles
-        if p.kind[j] != FLUID:
-            acc[0] += p.mass[j] * p.pressure_term[j] * self.kernel.value(ti.sqrt(r2))
+    def wall_potential_pair(self, a, b, r_ab, r2, acc: ti.template()):
+        if b.kind != FLUID:
+            acc[0] += b.mass * b.pressure_term * self.kernel.value(ti.sqrt(r2))
             if ti.static(self.options.lennard_jones_strength > 0.0):
                 acc[0] += self.lennard_jones_potential(r2, self.lennard_jones_wall_radius)
         if ti.static(self.options.lennard_jones_strength > 0.0 and self.options.lennard_jones_fluid):
-            if p.kind[j] == FLUID:  # half of the fluid pair's potential to each (i is fluid)
+            if b.kind == FLUID:  # half of the fluid pair's potential to each (a is fluid)
                 phi = self.lennard_jones_potential(r2, self.lennard_jones_radius)
-                acc[0] += 0.5 * self.fluid_pair_weight(i, j) * phi
+                acc[0] += 0.5 * self.fluid_pair_weight(a, b) * phi
 
     @ti.kernel
     def _energy_terms(self, out: ti.types.ndarray()):
@@ -548,7 +562,7 @@ class Physics:
                 m = p.mass[i]
                 rho = p.density[i]
                 acc = ti.Vector([0.0])
-                self.cells.for_each_neighbour(i, p.position, self.wall_potential_pair, acc)
+                self.cells.for_each_neighbour(i, p.position, self.wall_potential_pair, acc, self.state)
                 out[i, 0] = 0.5 * m * p.velocity[i].norm_sqr()
                 # e - (p_bg - p_ref)/rho: the energy whose rho-derivative is P/rho^2.
                 out[i, 1] = m * (self.eos.energy(rho, p.entropy[i] / m) - self.pressure_shift(p.position[i]) / rho)

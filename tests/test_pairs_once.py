@@ -1,8 +1,9 @@
-"""The pairs-once passes (one thread) against the gather passes (several threads).
+"""The pairs-once passes against the gather passes.
 
-With one CPU thread the density and rates passes visit each pair once and apply
-the pair functions from both sides (``Physics(pairs_once=True)``); otherwise
-every particle gathers over its own neighbours. The physics is the same, so on
+The density and rates passes visit each pair once and apply the pair functions
+from both sides (``Physics(pairs_once=True)``, the default; in stripes when
+threads run them); the gather form, where every particle sums over its own
+neighbours, is the reference. The physics is the same, so on
 the same particle state the two must agree to round-off: density, wall counts,
 pressure factors, accelerations and entropy rates (plates included), in a walled
 convection cell with the anti-clumping terms and in a 3-D periodic box with the
@@ -97,14 +98,3 @@ def test_periodic_3d_box_two_step_conduction(box_3d):
     mass = box_3d.particles.get("mass")
     net = (mass[:, None] * once["acceleration"]).sum(axis=0)
     assert np.abs(net).max() < 1e-12 * (mass[:, None] * np.abs(once["acceleration"])).sum()
-
-
-@pytest.mark.parametrize("serial", [True, False])
-def test_default_follows_the_loop_mode(serial, box_3d, monkeypatch):
-    """Pairs once exactly when the loops are serial (one thread)."""
-    import rbcsph.physics
-
-    monkeypatch.setattr(rbcsph.physics, "serial_loops", lambda: serial)
-    physics = box_3d.physics
-    made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
-    assert made.pairs_once is serial
