@@ -216,16 +216,16 @@ class Physics:
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
         p = self.particles
         if ti.static(self.pairs_once):
+            # The sums are zero here: fields start at zero and the last loop of each
+            # pass clears what it read (one loop less per pass).
             sums = ti.static(self._partner[:2])
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                for k in ti.static(range(2)):
-                    sums[k][i] = 0.0
             # Wall particles visit their pairs too: a fluid-wall pair may be theirs to visit.
             self.cells.for_each_particle_in_stripes(self._density_once, sums)
             ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 self._finish_density(i, sums[0][i], sums[1][i])
+                for k in ti.static(range(2)):
+                    sums[k][i] = 0.0
         else:
             ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
@@ -457,17 +457,14 @@ class Physics:
         p = self.particles
         # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
         if ti.static(self.pairs_once):
-            sums = ti.static(self._partner)
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                for k in ti.static(range(2 * self.dim + 1)):
-                    sums[k][i] = 0.0
+            sums = ti.static(self._partner)  # zero here, as in update_density_and_state
             self.cells.for_each_particle_in_stripes(self._rates_once, sums)
             ti.loop_config(serialize=self.serial_loops)
             for i in range(p.count):
                 acc = ti.Vector.zero(float, 2 * self.dim + 1)
                 for k in ti.static(range(2 * self.dim + 1)):
                     acc[k] = sums[k][i]
+                    sums[k][i] = 0.0
                 self._finish_rates(i, acc)
         else:
             ti.loop_config(serialize=self.serial_loops)

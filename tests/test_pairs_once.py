@@ -35,8 +35,10 @@ def both_ways(solver):
     p, physics = solver.particles, solver.physics
     results = {}
     for once in (True, False):
-        Physics(p, solver.cells, physics.kernel, physics.eos, physics.transport, physics.options,
-                pairs_once=once).compute()
+        passes = Physics(p, solver.cells, physics.kernel, physics.eos, physics.transport, physics.options,
+                         pairs_once=once)
+        for _ in range(2):  # the second time on the sums the first left (they must be cleared)
+            passes.compute()
         results[once] = {name: p.get(name) for name in FIELDS}
     return results[True], results[False]
 
