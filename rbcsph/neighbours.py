@@ -106,6 +106,7 @@ class CellList:
         # each at least one layer thick, or a single stripe (see for_each_particle_in_stripes).
         self.layers = self.cells[-1]
         self.stripes = 1 if self.layers < 2 else 2 * min(STRIPES_PER_PHASE, self.layers // 2)
+        self.phases = min(self.stripes, 2)
         self.start = ti.field(ti.i32, self.cell_count + 1)
         self.fill = ti.field(ti.i32, self.cell_count)
         self.cell_of_particle = ti.field(ti.i32, capacity)
@@ -192,28 +193,29 @@ class CellList:
         return self.start[first * layer_cells], self.start[last * layer_cells]
 
     @ti.func
-    def for_each_particle_in_stripes(self, body: ti.template(), context: ti.template()):
-        """Call ``body(i, context)`` for every particle, in parallel where that is safe for a
-        pairs-once pass (:meth:`for_each_pair_once`): a particle writes to partners in
-        its own cell layer and the next one up, so stripes of layers run in two phases,
-        the even stripes and then the odd ones; in one phase no two stripes write to
-        the same particle (each is at least one layer thick, and their number is even,
-        so across a periodic seam the last stripe meets the first in the other phase).
-        Inside a stripe the particles run in order, and the stripes do not depend on
-        the number of threads, so neither do the sums. Call from a kernel's top level
-        (the loops here are the kernel's parallel loops).
+    def for_each_particle_in_stripes(self, body: ti.template(), context: ti.template(), phase):
+        """Call ``body(i, context)`` for every particle of the stripes of phase ``phase``
+        (0 or 1; :attr:`phases` of them, one kernel launch each, in order), in parallel
+        where that is safe for a pairs-once pass (:meth:`for_each_pair_once`): a
+        particle writes to partners in its own cell layer and the next one up, so the
+        stripes of layers run in two phases, the even stripes and then the odd ones;
+        in one phase no two stripes write to the same particle (each is at least one
+        layer thick, and their number is even, so across a periodic seam the last
+        stripe meets the first in the other phase). Inside a stripe the particles run
+        in order, and the stripes do not depend on the number of threads, so neither
+        do the sums. Call from a kernel's top level (the loop here is the kernel's
+        parallel loop).
         """
-        for phase in ti.static(range(2 if self.stripes > 1 else 1)):
-            # Taichi's CPU backend splits a parallel range into one block per thread,
-            # but no block shorter than 512 iterations (seen in the generated code;
-            # block_dim is ignored): over range(stripes) one thread took them all.
-            # One stripe every STRIPE_SLOT iterations spreads them over the threads.
-            ti.loop_config(serialize=self.serial_loops)
-            for slot in range((self.stripes - phase + 1) // 2 * STRIPE_SLOT):
-                if slot % STRIPE_SLOT == 0:
-                    begin, end = self.stripe_range(2 * (slot // STRIPE_SLOT) + phase)
-                    for i in range(begin, end):
-                        body(i, context)
+        # Taichi's CPU backend splits a parallel range into one block per thread,
+        # but no block shorter than 512 iterations (seen in the generated code;
+        # block_dim is ignored): over range(stripes) one thread took them all.
+        # One stripe every STRIPE_SLOT iterations spreads them over the threads.
+        ti.loop_config(serialize=self.serial_loops)
+        for slot in range((self.stripes - phase + 1) // 2 * STRIPE_SLOT):
+            if slot % STRIPE_SLOT == 0:
+                begin, end = self.stripe_range(2 * (slot // STRIPE_SLOT) + phase)
+                for i in range(begin, end):
+                    body(i, context)
 
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
@@ -438,7 +440,9 @@ class CellList:
         for i in range(self.capacity):
             for k in ti.static(range(3)):
                 partner[k][i] = 0.0
-        self.for_each_particle_in_stripes(self._signature_visit, context)
+        for phase in ti.static(range(2)):  # (compiled twice: a test helper)
+            if ti.static(phase < self.phases):
+                self.for_each_particle_in_stripes(self._signature_visit, context, phase)
 
     def pair_once_signatures(self, particles, every: bool = False, pad: int = 1) -> np.ndarray:
         """:meth:`neighbour_signatures` through :meth:`for_each_pair_once` in stripes

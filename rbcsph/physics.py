@@ -208,31 +208,46 @@ class Physics:
         near_wall = b.kind != FLUID and r2 < self.cells.support * self.cells.support
         acc[1] += ti.select(near_wall, 1.0, 0.0)
 
-    @ti.kernel
-    def update_density_and_state(self):
+    def update_density_and_state(self) -> None:
         """rho_a = sum_b m_b W_ab over fluid and wall neighbours (1.21), then
         p, T, c from the EOS and mu, lambda from the transport model. Wall
         particles keep the density, pressure and temperature they were given.
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
-        p = self.particles
-        if ti.static(self.pairs_once):
-            # The sums are zero here: fields start at zero and the last loop of each
-            # pass clears what it read (one loop less per pass).
-            sums = ti.static(self._partner[:2])
-            # Wall particles visit their pairs too: a fluid-wall pair may be theirs to visit.
-            self.cells.for_each_particle_in_stripes(self._density_once, sums)
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                self._finish_density(i, sums[0][i], sums[1][i])
-                for k in ti.static(range(2)):
-                    sums[k][i] = 0.0
+        if self.pairs_once:
+            # One launch per stripe phase: the phase is an argument, so that the pair
+            # code is compiled once (a static loop over the phases compiled it twice:
+            # first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D).
+            for phase in range(self.cells.phases):
+                self._density_stripes(phase)
+            self._density_finish()
         else:
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                acc = ti.Vector([0.0, 0.0])
-                if p.kind[i] == FLUID:
-                    self.cells.for_each_candidate(i, p.position, self.density_pair, acc, 1, self.state)
-                self._finish_density(i, acc[0], acc[1])
+            self._density_gather()
+
+    @ti.kernel
+    def _density_gather(self):
+        p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
+        for i in range(p.count):
+            acc = ti.Vector([0.0, 0.0])
+            if p.kind[i] == FLUID:
+                self.cells.for_each_candidate(i, p.position, self.density_pair, acc, 1, self.state)
+            self._finish_density(i, acc[0], acc[1])
+
+    @ti.kernel
+    def _density_stripes(self, phase: ti.i32):
+        # The sums are zero here: fields start at zero and _density_finish clears
+        # what it reads. Wall particles visit their pairs too: a fluid-wall pair may
+        # be theirs to visit.
+        self.cells.for_each_particle_in_stripes(self._density_once, ti.static(self._partner[:2]), phase)
+
+    @ti.kernel
+    def _density_finish(self):
+        sums = ti.static(self._partner[:2])
+        ti.loop_config(serialize=self.serial_loops)
+        for i in range(self.particles.count):
+            self._finish_density(i, sums[0][i], sums[1][i])
+            for k in ti.static(range(2)):
+                sums[k][i] = 0.0
 
     @ti.func
     def _density_once(self, i, sums: ti.template()):
@@ -451,33 +466,44 @@ class Physics:
         lambda_ab = 2.0 * a.conductivity * b.conductivity * inv_lambda_sum
         return 2.0 * lambda_ab * a.volume * b.volume * (a.temperature - b.temperature) * w
 
-    @ti.kernel
-    def update_rates(self):
+    def update_rates(self) -> None:
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
-        p = self.particles
-        # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
-        if ti.static(self.pairs_once):
-            sums = ti.static(self._partner)  # zero here, as in update_density_and_state
-            self.cells.for_each_particle_in_stripes(self._rates_once, sums)
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                acc = ti.Vector.zero(float, 2 * self.dim + 1)
-                for k in ti.static(range(2 * self.dim + 1)):
-                    acc[k] = sums[k][i]
-                    sums[k][i] = 0.0
-                self._finish_rates(i, acc)
+        if self.pairs_once:
+            for phase in range(self.cells.phases):
+                self._rates_stripes(phase)
+            self._rates_finish()
         else:
-            ti.loop_config(serialize=self.serial_loops)
-            for i in range(p.count):
-                acc = ti.Vector.zero(float, 2 * self.dim + 1)
-                # Most fluid particles see no wall: the vectorisable loop (needs the
-                # wall counts of update_density_and_state, which always runs first).
-                if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-                    self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD,
-                                                  self.state)
-                else:
-                    self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc, self.state)
-                self._finish_rates(i, acc)
+            self._rates_gather()
+
+    @ti.kernel
+    def _rates_gather(self):
+        p = self.particles
+        ti.loop_config(serialize=self.serial_loops)
+        for i in range(p.count):
+            # acc: [pressure and other forces per unit mass (dim), T dS/dt, viscous force x m_a / V_a (dim)]
+            acc = ti.Vector.zero(float, 2 * self.dim + 1)
+            # Most fluid particles see no wall: the vectorisable loop (needs the
+            # wall counts of update_density_and_state, which always runs first).
+            if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
+                self.cells.for_each_candidate(i, p.position, self.fluid_rates_pair, acc, RATES_SCAN_PAD, self.state)
+            else:
+                self.cells.for_each_neighbour(i, p.position, self.rates_pair, acc, self.state)
+            self._finish_rates(i, acc)
+
+    @ti.kernel
+    def _rates_stripes(self, phase: ti.i32):
+        self.cells.for_each_particle_in_stripes(self._rates_once, ti.static(self._partner), phase)  # sums zero here
+
+    @ti.kernel
+    def _rates_finish(self):
+        sums = ti.static(self._partner)
+        ti.loop_config(serialize=self.serial_loops)
+        for i in range(self.particles.count):
+            acc = ti.Vector.zero(float, 2 * self.dim + 1)
+            for k in ti.static(range(2 * self.dim + 1)):
+                acc[k] = sums[k][i]
+                sums[k][i] = 0.0
+            self._finish_rates(i, acc)
 
     @ti.func
     def _rates_once(self, i, sums: ti.template()):
