@@ -241,7 +241,9 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
         "median_particle_steps_per_second": n * steps / sorted(timings)[len(timings) // 2],
         "build_seconds": built - start,
         "first_step_seconds": first - built,
-        "field_bytes_per_particle": (field_bytes(solver.particles) + field_bytes(solver.cells)) / n,
+        # Particle state, cell list and the passes' scratch sums (the pairs-once partner fields).
+        "field_bytes_per_particle": (field_bytes(solver.particles) + field_bytes(solver.cells)
+                                     + field_bytes(solver.physics)) / n,  # fmt: skip
         "cell_list_bytes": field_bytes(solver.cells),
         "rss_growth_bytes": rss1 - rss0,
         "rss_growth_bytes_per_particle": (rss1 - rss0) / n,
