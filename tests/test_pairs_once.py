@@ -84,7 +84,7 @@ def box_3d():
         seed=4,
         physics=PhysicsOptions(gravity=(0.0, 0.0, 0.0), background_pressure=-0.02, conduction="two_step",
                                particle_spacing=1.0, artificial_pressure=0.2, lennard_jones_strength=0.025,
-                               lennard_jones_radius=0.6, lennard_jones_fluid=True),  # fmt: skip
+                               lennard_jones_radius=0.6, lennard_jones_fluid=True),
         time_step=TimeStepLimits(fixed_dt=0.05),
     )
     solver.run(steps=5)
