@@ -79,7 +79,7 @@ class VelocityVerlet:
         self.eos = eos
         self.h = float(smoothing_length)
         self.limits = limits
-        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
         # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda, non-finite count], per block and in all
         self._blocks = -(-particles.count // EXTREMA_BLOCK)
         self._block_extrema = ti.Vector.field(6, float, self._blocks)

@@ -101,7 +101,7 @@ class CellList:
         self._cell_reach = [(-self.x_reach, self.x_reach + 1)] + [(-1, 2)] * (dim - 1)  # for neighbour_table
         self.cell_count = int(np.prod(self.cells))
         self.capacity = capacity
-        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        self.serial_loops = serial_loops(capacity)  # one CPU thread or few particles: no thread-pool dispatch
         # Stripes of whole cell layers along the last (slowest) axis; an even number,
         # each at least one layer thick, or a single stripe (see for_each_particle_in_stripes).
         self.layers = self.cells[-1]

@@ -87,7 +87,7 @@ class ParticleSet:
             raise ValueError("a ParticleSet needs at least one particle")
         self.dim = dim
         self.count = count
-        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        self.serial_loops = serial_loops(count)  # one CPU thread or few particles: no thread-pool dispatch
         self.specs = {spec.name: spec for spec in FIELDS}
         for spec in FIELDS:
             setattr(self, spec.name, self._allocate(spec))

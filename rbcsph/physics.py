@@ -148,7 +148,7 @@ class Physics:
             float(eos.reference_pressure),
         )
         self.viscous_factor = float(self.dim + 2)
-        self.serial_loops = serial_loops()  # one CPU thread: no thread-pool dispatch per loop
+        self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
         # Each pair evaluated once, both particles written (CellList.for_each_pair_once,
         # in stripes for threads); False: gather loops, each pair seen from both sides
         # (the reference the tests compare with).

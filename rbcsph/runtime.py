@@ -87,14 +87,24 @@ def current_settings() -> RuntimeSettings | None:
     return _current
 
 
-def serial_loops() -> bool:
-    """Whether the particle loops should run serially in the calling thread: on the
-    CPU with one thread. A parallel loop costs ~0.1 ms of thread-pool dispatch even
-    for one worker (measured: 114-138 us for 1000 elements against 14 us serialized),
-    ~1 ms per step over the step's loops: 15 % of a step at 10k particles. Results
-    agree with the parallel loops to round-off, not bitwise: LLVM compiles the
+#: Below this many particles the particle loops run serially whatever the thread count:
+#: a parallel loop pays the thread pool's dispatch, and at 20k particles one thread was
+#: faster than two (3.65 against 3.26 M particle-steps/s), at 40k two were (4.07 against
+#: 3.31 M; docs/performance.md).
+PARALLEL_MIN_PARTICLES = 30_000
+
+
+def serial_loops(count: int | None = None) -> bool:
+    """Whether the particle loops over ``count`` particles should run serially in the
+    calling thread: on the CPU with one thread, or with fewer than
+    PARALLEL_MIN_PARTICLES particles. A parallel loop costs ~0.1 ms of thread-pool
+    dispatch even for one worker (measured: 114-138 us for 1000 elements against 14 us
+    serialized), ~1 ms per step over the step's loops: 15 % of a step at 10k particles.
+    Results agree with the parallel loops to round-off, not bitwise: LLVM compiles the
     serial loops differently (docs/performance.md)."""
-    return _current is not None and _current.arch == "cpu" and _current.threads == 1
+    if _current is None or _current.arch != "cpu":
+        return False
+    return _current.threads == 1 or (count is not None and count < PARALLEL_MIN_PARTICLES)
 
 
 def float_dtype():

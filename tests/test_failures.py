@@ -96,7 +96,8 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
     assert cli("--resume", str(c), "--max-steps", "60", "--no-progress") == 0
     assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
     # One thread runs the particle loops serially (no thread-pool dispatch): the same
-    # physics, compiled differently, so equal to round-off rather than bitwise.
+    # physics, compiled differently, so equal to round-off rather than bitwise. (This
+    # small case runs serial loops with any thread count: runtime.PARALLEL_MIN_PARTICLES.)
     d = tmp_path / "d"
     assert cli(QUICKSTART, "--out", str(d), *REPRO, "--threads", "1") == 0
     rows_a, rows_d = read_diagnostics_rows(a / "diagnostics.csv"), read_diagnostics_rows(d / "diagnostics.csv")

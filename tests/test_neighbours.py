@@ -4,6 +4,8 @@ without periodic wrap, particles exactly on cell faces)."""
 import numpy as np
 import pytest
 
+import rbcsph.runtime
+
 from rbcsph.geometry import jitter, periodic_lattice
 from rbcsph.neighbours import X_SUBDIVISION, CellList
 from rbcsph.particles import ParticleSet
@@ -55,6 +57,13 @@ CONFIGURATIONS = [
     (3, (0.0, 0.0, 0.0), (1.0, 0.95, 0.9), (False, False, False)),
     (3, (0.0, 0.0, 0.0), (1.0, 0.9, 1.2), (True, True, False)),
 ]
+
+
+@pytest.fixture(autouse=True)
+def parallel_loops(monkeypatch):
+    """Parallel loops (and pairs-once stripes) although these sets are small (see
+    runtime.PARALLEL_MIN_PARTICLES): the test session's runtime has several threads."""
+    monkeypatch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 0)
 
 
 @pytest.mark.parametrize("x_subdivision", [1, X_SUBDIVISION])

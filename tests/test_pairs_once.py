@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import rbcsph.runtime
 from rbcsph.boxes import periodic_box
 from rbcsph.case import load_case
 from rbcsph.eos import IsobaricEOS, LinearLaw
@@ -28,6 +29,16 @@ CASES = Path(__file__).parents[1] / "cases"
 FIELDS = ("density", "wall_neighbours", "pressure_term", "acceleration", "entropy_rate")
 # Measured: at most 8e-14 of each field's largest value (summation order differs).
 TOLERANCE = 1e-12
+
+
+@pytest.fixture(scope="module", autouse=True)
+def parallel_loops():
+    """These boxes are small enough for serial loops (runtime.PARALLEL_MIN_PARTICLES);
+    the test session's runtime has several threads, so this makes the loops, and the
+    stripes of the pairs-once passes, parallel. A test may switch back to serial."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 0)
+        yield
 
 
 def both_ways(solver):
@@ -51,13 +62,17 @@ def assert_agree(once, gather, context):
         assert error < TOLERANCE, f"{context}: {name} differs by {error:.2e} of its largest value"
 
 
-def test_walled_cell_with_anti_clumping_terms():
+@pytest.mark.parametrize("loops", ["parallel", "serial"])
+def test_walled_cell_with_anti_clumping_terms(loops, monkeypatch):
     """The convection cell (plates, side walls, artificial pressure, Lennard-Jones
     core and wall barrier) after some convecting steps: every wall branch of the
-    rates pair is exercised from both sides."""
+    rates pair is exercised from both sides; with parallel and with serial loops."""
+    if loops == "serial":
+        monkeypatch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 10**9)
     case = load_case(CASES / "quickstart.toml", ["resolution.particles_per_height=16", "cell.sides=walls",
                                                  "initial.settle_time=0.0"])  # fmt: skip
     simulation = Simulation(case, write=False)
+    assert simulation.solver.physics.serial_loops is (loops == "serial")
     simulation.solver.run(steps=30)
     once, gather = both_ways(simulation.solver)
     kind = simulation.solver.particles.get("kind")
