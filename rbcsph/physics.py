@@ -2,14 +2,15 @@
 
 Each physical term is one pair ``ti.func`` giving particle a's side of the pair
 (a, b), written symmetrically in (a, b), so that momentum and energy are conserved
-to round-off without atomics (physics.md §2, §3). The density and rates passes
-visit each pair once (``CellList.for_each_pair_once``) and apply the pair function
+to round-off without atomics (physics.md §2, §3). On the CPU the density and rates
+passes visit each pair once (``CellList.for_each_pair_once``) and apply the pair function
 from both sides there, writing b's side to scratch fields: the two calls share the
 sqrt, W' and the reciprocals, and a pass costs about 0.75 of a gather pass, where
 each particle sums over its own neighbours and every pair is evaluated twice
 (docs/performance.md). Threads run stripes of cell layers that cannot write to the
 same particle (``CellList.for_each_particle_in_stripes``). The gather form stays as
-the reference (``pairs_once=False``; tests/test_pairs_once.py: equal to round-off).
+the reference (``pairs_once=False``; tests/test_pairs_once.py: equal to round-off) and
+as the default on other archs.
 Equation numbers refer to the thesis.
 """
 
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 import taichi as ti
 
 from .particles import FLUID, ADIABATIC_WALL
-from .runtime import serial_loops
+from .runtime import current_settings, serial_loops
 
 CONDUCTION_FORMS = ("pairwise", "two_step", "off")
 
@@ -130,7 +131,7 @@ class Physics:
     """
 
     def __init__(self, particles, cells, kernel, eos, transport, options: PhysicsOptions,
-                 pairs_once: bool = True):
+                 pairs_once: bool | None = None):
         if len(options.gravity) != particles.dim:
             raise ValueError(f"gravity must have {particles.dim} components, got {options.gravity}")
         self.particles = particles
@@ -151,7 +152,12 @@ class Physics:
         self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
         # Each pair evaluated once, both particles written (CellList.for_each_pair_once,
         # in stripes for threads); False: gather loops, each pair seen from both sides
-        # (the reference the tests compare with).
+        # (the reference the tests compare with). The default is pairs once on the CPU
+        # only: the stripes are a few long serial loops, right for a few CPU threads but
+        # not for a GPU's thousands (there the gather loops of sessions 1-4 stay; untested here).
+        if pairs_once is None:
+            settings = current_settings()
+            pairs_once = settings is None or settings.arch == "cpu"
         self.pairs_once = bool(pairs_once)
         # One scalar field per component of the rates accumulator (the density pass uses
         # the first two): j's side of each pair, when pairs are visited once.

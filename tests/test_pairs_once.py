@@ -115,3 +115,17 @@ def test_periodic_3d_box_two_step_conduction(box_3d):
     mass = box_3d.particles.get("mass")
     net = (mass[:, None] * once["acceleration"]).sum(axis=0)
     assert np.abs(net).max() < 1e-12 * (mass[:, None] * np.abs(once["acceleration"])).sum()
+
+
+@pytest.mark.parametrize("arch, once", [("cpu", True), ("cuda", False)])
+def test_default_is_pairs_once_on_the_cpu_only(arch, once, box_3d, monkeypatch):
+    """The stripes are a few long serial loops: the CPU default, not a GPU's."""
+    import dataclasses
+
+    import rbcsph.physics
+
+    settings = dataclasses.replace(rbcsph.runtime.current_settings(), arch=arch)
+    monkeypatch.setattr(rbcsph.physics, "current_settings", lambda: settings)
+    physics = box_3d.physics
+    made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
+    assert made.pairs_once is once
