@@ -243,7 +243,7 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
         "first_step_seconds": first - built,
         # Particle state, cell list and the passes' scratch sums (the pairs-once partner fields).
         "field_bytes_per_particle": (field_bytes(solver.particles) + field_bytes(solver.cells)
-                                     + field_bytes(solver.physics)) / n,  # fmt: skip
+                                     + field_bytes(solver.physics)) / n,
         "cell_list_bytes": field_bytes(solver.cells),
         "rss_growth_bytes": rss1 - rss0,
         "rss_growth_bytes_per_particle": (rss1 - rss0) / n,

@@ -219,15 +219,19 @@ class Physics:
         p, T, c from the EOS and mu, lambda from the transport model. Wall
         particles keep the density, pressure and temperature they were given.
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
+        self._run_pass(self._density_stripes, self._density_finish, self._density_gather)
+
+    def _run_pass(self, stripes, finish, gather) -> None:
+        """A pass pairs once (its stripe phases, then the loop that finishes the sums)
+        or by gather. One launch per stripe phase: the phase is an argument, so that
+        the pair code is compiled once (a static loop over the phases compiled it
+        twice: first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D)."""
         if self.pairs_once:
-            # One launch per stripe phase: the phase is an argument, so that the pair
-            # code is compiled once (a static loop over the phases compiled it twice:
-            # first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D).
             for phase in range(self.cells.phases):
-                self._density_stripes(phase)
-            self._density_finish()
+                stripes(phase)
+            finish()
         else:
-            self._density_gather()
+            gather()
 
     @ti.kernel
     def _density_gather(self):
@@ -474,12 +478,7 @@ class Physics:
 
     def update_rates(self) -> None:
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
-        if self.pairs_once:
-            for phase in range(self.cells.phases):
-                self._rates_stripes(phase)
-            self._rates_finish()
-        else:
-            self._rates_gather()
+        self._run_pass(self._rates_stripes, self._rates_finish, self._rates_gather)
 
     @ti.kernel
     def _rates_gather(self):

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import rbcsph.runtime
-
 from rbcsph.geometry import jitter, periodic_lattice
 from rbcsph.neighbours import X_SUBDIVISION, CellList
 from rbcsph.particles import ParticleSet
