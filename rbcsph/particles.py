@@ -33,6 +33,10 @@ class FieldSpec:
     # Recomputed for fluid particles by every density pass, which follows each
     # reordering: then moved only for wall particles (a quarter less to move).
     fluid_derived: bool = False
+    # Defined for wall particles only (the wall geometry): also moved only for walls,
+    # so at a fluid particle's index it holds a stale value that nothing reads
+    # (exported as 0 in the state).
+    wall_data: bool = False
     checkpointed: bool = True  # part of the restartable state
     doc: str = ""
 
@@ -49,9 +53,9 @@ FIELDS = (
     FieldSpec("temperature", "K", fluid_derived=True, doc="T_a from the EOS (fixed for walls)"),
     FieldSpec("viscosity", "Pa s", fluid_derived=True, doc="mu(T_a)"),
     FieldSpec("conductivity", "W/(m K)", fluid_derived=True, doc="lambda(T_a); 0 for adiabatic walls"),
-    FieldSpec("wall_axis", "1", dtype="int", doc="walls: axis of the wall normal"),
-    FieldSpec("wall_surface", "m", doc="walls: coordinate of the wall surface along wall_axis"),
-    FieldSpec("wall_side", "1", doc="walls: +1 if the fluid lies at larger coordinates, -1 smaller, 0 no image"),
+    FieldSpec("wall_axis", "1", dtype="int", wall_data=True, doc="walls: axis of the wall normal"),
+    FieldSpec("wall_surface", "m", wall_data=True, doc="walls: coordinate of the wall surface along wall_axis"),
+    FieldSpec("wall_side", "1", wall_data=True, doc="walls: +1 if the fluid lies at larger coordinates, -1 smaller, 0 no image"),
     FieldSpec("sound_speed", "m/s", permuted=False, checkpointed=False, doc="c_a from the EOS"),
     FieldSpec("volume", "m^d", permuted=False, checkpointed=False, doc="V_a = m_a / rho_a"),
     FieldSpec("pressure_term", "m^5/(kg s^2)", permuted=False, checkpointed=False,
@@ -95,11 +99,11 @@ class ParticleSet:
         # scratch copy in one parallel loop and copies back in a second: two
         # kernel tasks per step instead of two per field (at small N the task
         # launches, not the copies, set the cost).
-        moved = [s for s in FIELDS if s.permuted and not s.fluid_derived]
+        moved = [s for s in FIELDS if s.permuted and not (s.fluid_derived or s.wall_data)]
         self._moved = [getattr(self, s.name) for s in moved]
         self._scratch = [self._allocate(s) for s in moved]
         self._kind_scratch = self._scratch[[s.name for s in moved].index("kind")]
-        walls_only = [s for s in FIELDS if s.permuted and s.fluid_derived]
+        walls_only = [s for s in FIELDS if s.permuted and (s.fluid_derived or s.wall_data)]
         self._moved_for_walls = [getattr(self, s.name) for s in walls_only]
         self._scratch_for_walls = [self._allocate(s) for s in walls_only]
 
@@ -127,7 +131,12 @@ class ParticleSet:
 
     def state(self) -> dict[str, np.ndarray]:
         """The restartable state (every checkpointed field), in the current order."""
-        return {s.name: self.get(s.name) for s in FIELDS if s.checkpointed}
+        state = {s.name: self.get(s.name) for s in FIELDS if s.checkpointed}
+        fluid = state["kind"] == FLUID
+        for spec in FIELDS:
+            if spec.wall_data and spec.checkpointed:
+                state[spec.name][fluid] = 0
+        return state
 
     def load_state(self, state: dict[str, np.ndarray]) -> None:
         for spec in FIELDS:

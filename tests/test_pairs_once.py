@@ -72,10 +72,21 @@ def test_walled_cell_with_anti_clumping_terms(loops, monkeypatch):
     case = load_case(CASES / "quickstart.toml", ["resolution.particles_per_height=16", "cell.sides=walls",
                                                  "initial.settle_time=0.0"])  # fmt: skip
     simulation = Simulation(case, write=False)
-    assert simulation.solver.physics.serial_loops is (loops == "serial")
-    simulation.solver.run(steps=30)
-    once, gather = both_ways(simulation.solver)
-    kind = simulation.solver.particles.get("kind")
+    solver = simulation.solver
+    assert solver.physics.serial_loops is (loops == "serial")
+    wall_data = ("wall_axis", "wall_surface", "wall_side")
+    walls = solver.get("kind") != 0
+    geometry = {name: solver.get(name)[walls] for name in wall_data}
+    solver.run(steps=30)
+    # The wall geometry is moved for wall particles only; through the reorderings each
+    # wall keeps its own, and the state exports 0 for the fluid.
+    assert (solver.particles.get("identity") != np.arange(solver.particles.count)).any()  # it was reordered
+    for name in wall_data:
+        assert np.array_equal(solver.get(name)[walls], geometry[name]), name
+        state = solver.particles.state()
+        assert not state[name][state["kind"] == 0].any(), name
+    once, gather = both_ways(solver)
+    kind = solver.particles.get("kind")
     assert (gather["wall_neighbours"][kind == 0] > 0).any() and (gather["wall_neighbours"][kind == 0] == 0).any()
     assert np.abs(gather["entropy_rate"][kind != 0]).max() > 0  # the plates exchange heat
     assert_agree(once, gather, "walled cell")
