@@ -554,6 +554,7 @@ class Physics:
     def _closest_pair_distance(self) -> float:
         p = self.particles
         closest = 1e300
+        ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
             if p.kind[i] == FLUID:
                 acc = ti.Vector([1e300])
