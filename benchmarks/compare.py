@@ -817,6 +817,14 @@ def scaling_summary(points: list[dict]) -> dict:
     return out
 
 
+def paired_ratios(runs: list[dict], code: str, count: int, metric: str) -> list[float]:
+    """2-thread over 1-thread speed of ``code`` at h/dr 1.5 and N ``count``, per round."""
+    speed = {(r["round"], r.get("threads", 1)): r[metric] for r in runs
+             if r["code"] == code and r["particles"] == count and ratio_of(r) == 1.5 and "round" in r
+             and (r.get(metric) or 0) > 0}  # fmt: skip
+    return [speed[k, 2] / speed[k, 1] for k in sorted({k for k, _ in speed}) if (k, 1) in speed and (k, 2) in speed]
+
+
 def targets(report: dict) -> list[dict]:
     """The issue's targets, measured vs wanted (met is None where this run could not decide)."""
     runs = report.get("comparison", [])
@@ -842,9 +850,19 @@ def targets(report: dict) -> list[dict]:
         if two:
             speedup = two[wall] / one_w[wall]
             got = two.get("cpu_over_wall_best_chunk", 0)
+            # The criterion is best round over best round. The ratios within each round
+            # (1 and 2 threads back to back) and the bare step's tell how much of a
+            # shortfall is the shared host's noise, which slows 2-thread runs most.
+            paired = paired_ratios(runs, "rbcsph", two["particles"], wall)
+            bare_paired = paired_ratios(runs, "bare-taichi", two["particles"], wall)
+            within = ""
+            if paired:
+                within = f"; within each round {', '.join(f'{r:.2f}' for r in paired)}x"
+                if bare_paired:
+                    within += f" (bare step {', '.join(f'{r:.2f}' for r in bare_paired)}x)"
             out.append({"target": ">= 1.6x from 1 to 2 threads",
-                        "measured": f"{speedup:.2f}x at N={two['particles']} (wall clock; the 2-thread run got "
-                        f"{got:.2f} cores on average)",
+                        "measured": f"{speedup:.2f}x at N={two['particles']} (wall clock, best rounds; the 2-thread run "
+                        f"got {got:.2f} cores on average{within})",
                         "met": (speedup >= 1.6) if got >= 1.8 or speedup >= 1.6 else None})  # fmt: skip
         for metric, what in ((cpu, "per CPU-second"), (wall, "per wall second")):
             ps, mine = nearest("pysph", 1, 1.5, one_w["particles"], metric), nearest("rbcsph", 1, 1.5, 80000, metric)
