@@ -193,7 +193,8 @@ class CellList:
         return self.start[first * layer_cells], self.start[last * layer_cells]
 
     @ti.func
-    def for_each_particle_in_stripes(self, body: ti.template(), context: ti.template(), phase):
+    def for_each_particle_in_stripes(self, body: ti.template(), finish: ti.template(), context: ti.template(),
+                                     phase):
         """Call ``body(i, context)`` for every particle of the stripes of phase ``phase``
         (0 or 1; :attr:`phases` of them, one kernel launch each, in order), in parallel
         where that is safe for a pairs-once pass (:meth:`for_each_pair_once`): a
@@ -205,6 +206,13 @@ class CellList:
         in order, and the stripes do not depend on the number of threads, so neither
         do the sums. Call from a kernel's top level (the loop here is the kernel's
         parallel loop).
+
+        ``finish(i, context)`` is called once for every particle, as soon as its sums
+        are complete: in the last phase, after an odd stripe has run, for its own
+        particles and for those of the even stripe above it (which ran in phase 0 and
+        gets from below only from this one). The stripe's data are then still in
+        cache, and a pass needs no loop of its own to finish. ``finish`` must not
+        write what ``body`` reads.
         """
         # Taichi's CPU backend splits a parallel range into one block per thread,
         # but no block shorter than 512 iterations (seen in the generated code;
@@ -213,9 +221,17 @@ class CellList:
         ti.loop_config(serialize=self.serial_loops)
         for slot in range((self.stripes - phase + 1) // 2 * STRIPE_SLOT):
             if slot % STRIPE_SLOT == 0:
-                begin, end = self.stripe_range(2 * (slot // STRIPE_SLOT) + phase)
+                stripe = 2 * (slot // STRIPE_SLOT) + phase
+                begin, end = self.stripe_range(stripe)
                 for i in range(begin, end):
                     body(i, context)
+                if phase == self.phases - 1:
+                    for i in range(begin, end):
+                        finish(i, context)
+                    if ti.static(self.phases == 2):
+                        above_begin, above_end = self.stripe_range((stripe + 1) % self.stripes)
+                        for i in range(above_begin, above_end):
+                            finish(i, context)
 
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
@@ -434,26 +450,31 @@ class CellList:
         for k in ti.static(range(3)):
             own[k][i] = acc[k]
 
+    @ti.func
+    def _signature_finish(self, i, context: ti.template()):
+        own, partner = ti.static(context[1:3])
+        for k in ti.static(range(3)):
+            own[k][i] += partner[k][i]  # once, with the sums complete, or the signature is wrong
+            partner[k][i] = 0.0
+
     @ti.kernel
-    def _pair_once_signatures(self, context: ti.template()):
-        partner = ti.static(context[2])
-        for i in range(self.capacity):
-            for k in ti.static(range(3)):
-                partner[k][i] = 0.0
-        for phase in ti.static(range(2)):  # (compiled twice: a test helper)
-            if ti.static(phase < self.phases):
-                self.for_each_particle_in_stripes(self._signature_visit, context, phase)
+    def _pair_once_signatures(self, context: ti.template(), phase: ti.i32):
+        self.for_each_particle_in_stripes(self._signature_visit, self._signature_finish, context, phase)
 
     def pair_once_signatures(self, particles, every: bool = False, pad: int = 1) -> np.ndarray:
         """:meth:`neighbour_signatures` through :meth:`for_each_pair_once` in stripes
-        (:meth:`for_each_particle_in_stripes`): i's side and the partners' sides of the
-        pairs visited, summed per particle; the self pair is not visited, so a
-        neighbour signature is this plus (1, i, i^2)."""
+        (:meth:`for_each_particle_in_stripes`): i's side of the pairs visited, plus the
+        partners' sides added by the stripes' ``finish``; the self pair is not visited,
+        so a neighbour signature is this plus (1, i, i^2)."""
         if not hasattr(self, "_signature_fields"):  # allocated once: new fields would recompile the kernel
             self._signature_fields = tuple(tuple(ti.field(ti.f64, self.capacity) for _ in range(3)) for _ in range(2))
         own, partner = self._signature_fields
-        self._pair_once_signatures((particles.position, own, partner, bool(every), int(pad)))
-        return np.stack([o.to_numpy() + q.to_numpy() for o, q in zip(own, partner)], axis=1)
+        for fields in self._signature_fields:
+            for field in fields:
+                field.fill(0.0)
+        for phase in range(self.phases):
+            self._pair_once_signatures((particles.position, own, partner, bool(every), int(pad)), phase)
+        return np.stack([o.to_numpy() for o in own], axis=1)
 
     def neighbour_counts(self, particles) -> np.ndarray:
         """Number of particles within the support of each particle (self included)."""

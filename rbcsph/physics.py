@@ -219,17 +219,16 @@ class Physics:
         p, T, c from the EOS and mu, lambda from the transport model. Wall
         particles keep the density, pressure and temperature they were given.
         Also counts each fluid particle's wall neighbours (for :meth:`update_rates`)."""
-        self._run_pass(self._density_stripes, self._density_finish, self._density_gather)
+        self._run_pass(self._density_stripes, self._density_gather)
 
-    def _run_pass(self, stripes, finish, gather) -> None:
-        """A pass pairs once (its stripe phases, then the loop that finishes the sums)
-        or by gather. One launch per stripe phase: the phase is an argument, so that
-        the pair code is compiled once (a static loop over the phases compiled it
-        twice: first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D)."""
+    def _run_pass(self, stripes, gather) -> None:
+        """A pass pairs once (its stripe phases, which finish each particle once its
+        sums are complete) or by gather. One launch per stripe phase: the phase is an
+        argument, so that the pair code is compiled once (a static loop over the phases
+        compiled it twice: first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D)."""
         if self.pairs_once:
             for phase in range(self.cells.phases):
                 stripes(phase)
-            finish()
         else:
             gather()
 
@@ -245,19 +244,18 @@ class Physics:
 
     @ti.kernel
     def _density_stripes(self, phase: ti.i32):
-        # The sums are zero here: fields start at zero and _density_finish clears
+        # The sums are zero here: fields start at zero and _density_from_sums clears
         # what it reads. Wall particles visit their pairs too: a fluid-wall pair may
         # be theirs to visit.
-        self.cells.for_each_particle_in_stripes(self._density_once, ti.static(self._partner[:2]), phase)
+        self.cells.for_each_particle_in_stripes(self._density_once, self._density_from_sums,
+                                                ti.static(self._partner[:2]), phase)
 
-    @ti.kernel
-    def _density_finish(self):
-        sums = ti.static(self._partner[:2])
-        ti.loop_config(serialize=self.serial_loops)
-        for i in range(self.particles.count):
-            self._finish_density(i, sums[0][i], sums[1][i])
-            for k in ti.static(range(2)):
-                sums[k][i] = 0.0
+    @ti.func
+    def _density_from_sums(self, i, sums: ti.template()):
+        # Writes only what density_pair does not read (the stripes' finish).
+        self._finish_density(i, sums[0][i], sums[1][i])
+        for k in ti.static(range(2)):
+            sums[k][i] = 0.0
 
     @ti.func
     def _density_once(self, i, sums: ti.template()):
@@ -478,7 +476,7 @@ class Physics:
 
     def update_rates(self) -> None:
         """dv_a/dt (fluid) and dS_a/dt (fluid and plates) from the current state."""
-        self._run_pass(self._rates_stripes, self._rates_finish, self._rates_gather)
+        self._run_pass(self._rates_stripes, self._rates_gather)
 
     @ti.kernel
     def _rates_gather(self):
@@ -497,18 +495,17 @@ class Physics:
 
     @ti.kernel
     def _rates_stripes(self, phase: ti.i32):
-        self.cells.for_each_particle_in_stripes(self._rates_once, ti.static(self._partner), phase)  # sums zero here
+        self.cells.for_each_particle_in_stripes(self._rates_once, self._rates_from_sums, ti.static(self._partner),
+                                                phase)  # sums zero here
 
-    @ti.kernel
-    def _rates_finish(self):
-        sums = ti.static(self._partner)
-        ti.loop_config(serialize=self.serial_loops)
-        for i in range(self.particles.count):
-            acc = ti.Vector.zero(float, 2 * self.dim + 1)
-            for k in ti.static(range(2 * self.dim + 1)):
-                acc[k] = sums[k][i]
-                sums[k][i] = 0.0
-            self._finish_rates(i, acc)
+    @ti.func
+    def _rates_from_sums(self, i, sums: ti.template()):
+        # Writes only what the rates pairs do not read (the stripes' finish).
+        acc = ti.Vector.zero(float, 2 * self.dim + 1)
+        for k in ti.static(range(2 * self.dim + 1)):
+            acc[k] = sums[k][i]
+            sums[k][i] = 0.0
+        self._finish_rates(i, acc)
 
     @ti.func
     def _rates_once(self, i, sums: ti.template()):
