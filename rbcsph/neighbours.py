@@ -226,12 +226,14 @@ class CellList:
                 for i in range(begin, end):
                     body(i, context)
                 if phase == self.phases - 1:
-                    for i in range(begin, end):
-                        finish(i, context)
+                    # This stripe, then (two phases) the one above: one loop, so that
+                    # ``finish`` is compiled once (twice added 1.5 s to a cold first step).
+                    above_begin, above_end = end, end
                     if ti.static(self.phases == 2):
                         above_begin, above_end = self.stripe_range((stripe + 1) % self.stripes)
-                        for i in range(above_begin, above_end):
-                            finish(i, context)
+                    own = end - begin
+                    for k in range(own + above_end - above_begin):
+                        finish(ti.select(k < own, begin + k, above_begin + k - own), context)
 
     # -- the one neighbour loop -------------------------------------------------
     @ti.func
