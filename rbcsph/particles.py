@@ -124,7 +124,9 @@ class ParticleSet:
     def set(self, name: str, values) -> None:
         field = getattr(self, name)
         spec = self.specs[name]
-        dtype = np.int32 if spec.dtype == "int" else field.to_numpy().dtype
+        # From the field's type: a to_numpy() only to learn it copied the field and
+        # launched a kernel (23 calls took 1.3 s of a 5 s warm start at 80k).
+        dtype = np.int32 if spec.dtype == "int" else (np.float64 if field.dtype == ti.f64 else np.float32)
         shape = (self.count, self.dim) if spec.shape == "vector" else (self.count,)
         array = np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=dtype), shape))
         field.from_numpy(array)
