@@ -49,45 +49,47 @@ def lattice_cells(dim: int, count: int) -> tuple[int, ...]:
 PROFILES = ("bare", "defaults")
 
 
-def build_solver(dim: int, count: int, smoothing_ratio: float | None = None, profile: str = "bare"):
-    """The benchmark box (Taichi already initialised); ``smoothing_ratio`` None: rbcsph's default h/dr."""
+def build_solver(dim: int, count: int, smoothing_ratio: float | None = None, profile: str = "bare",
+                 package: str = "rbcsph"):  # fmt: skip
+    """The benchmark box (Taichi already initialised); ``smoothing_ratio`` None: rbcsph's default h/dr.
+    ``package``: the name rbcsph is imported under (ab_step.py loads two versions side by side)."""
+    import importlib
+
     import numpy as np
 
-    from rbcsph.boxes import periodic_box
-    from rbcsph.eos import IsobaricEOS, LinearLaw
-    from rbcsph.geometry import default_smoothing_ratio
-    from rbcsph.integrator import TimeStepLimits
-    from rbcsph.physics import PhysicsOptions
-    from rbcsph.transport import ConstantTransport
+    def module(name):
+        return importlib.import_module(f"{package}.{name}")
 
-    eos = IsobaricEOS(
-        LinearLaw(density=1.0, expansion=0.02, heat_capacity=1.0, reference_temperature=1.0),
-        pressure=1.0,
-        sound_speed=1.0,
-    )
-    transport = ConstantTransport(0.01, 0.01)
-    return periodic_box(
-        eos,
-        transport,
+    eos = module("eos")
+    return module("boxes").periodic_box(
+        eos.IsobaricEOS(
+            eos.LinearLaw(density=1.0, expansion=0.02, heat_capacity=1.0, reference_temperature=1.0),
+            pressure=1.0,
+            sound_speed=1.0,
+        ),
+        module("transport").ConstantTransport(0.01, 0.01),
         lattice_cells(dim, count),
         spacing=1.0,
-        smoothing_ratio=default_smoothing_ratio(dim) if smoothing_ratio is None else smoothing_ratio,
+        smoothing_ratio=module("geometry").default_smoothing_ratio(dim) if smoothing_ratio is None else smoothing_ratio,
         temperature=lambda x: 1.0 + 0.05 * np.sin(2 * np.pi * x[:, 0] / x[:, 0].max()),
         velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
         jitter_fraction=0.2,
         seed=1,
-        physics=PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05, **profile_options(profile)),
-        time_step=TimeStepLimits(fixed_dt=0.05),
+        physics=module("physics").PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05,
+                                                 **profile_options(profile, package)),
+        time_step=module("integrator").TimeStepLimits(fixed_dt=0.05),
     )
 
 
-def profile_options(profile: str) -> dict:
+def profile_options(profile: str, package: str = "rbcsph") -> dict:
     """PhysicsOptions of a PROFILES entry (spacing 1 m, c = 1 m/s)."""
+    import importlib
+
     if profile == "bare":
         return {}
     if profile == "defaults":  # the case files' numerics defaults, as Simulation maps them
-        from rbcsph.case import Numerics
-        from rbcsph.simulation import LENNARD_JONES_STRENGTH_OVER_C2
+        Numerics = importlib.import_module(f"{package}.case").Numerics
+        LENNARD_JONES_STRENGTH_OVER_C2 = importlib.import_module(f"{package}.simulation").LENNARD_JONES_STRENGTH_OVER_C2
 
         n = Numerics()
         return {"particle_spacing": 1.0, "artificial_pressure": n.artificial_pressure,

@@ -1,0 +1,144 @@
+"""Two versions of rbcsph timed in one process, step for step (not a test).
+
+On a shared machine the speed of the same code varies by 1.5x within minutes
+(docs/performance.md, session 6), which hides changes of a few per cent between
+runs in separate processes, even interleaved. Here both versions live in one
+process: each git revision's ``rbcsph/`` is unpacked under its own package name
+(``rbcsph_a``, ``rbcsph_b``, imports rewritten), both build the benchmark box of
+throughput.py on one Taichi runtime, and short samples alternate A B A B, so
+that both see the same machine. The result is the distribution of the paired
+ratios B/A of the time per step (below 1: B is faster), and a check that both
+versions computed the same density.
+
+    python benchmarks/ab_step.py HEAD~1 HEAD [--threads 1 2] [--particles 80000]
+    python benchmarks/ab_step.py 0626c4a WORKTREE     # WORKTREE: the files as they are now
+
+Each thread count runs in its own process (Taichi's thread count is fixed at
+initialisation). Writes JSON (default benchmarks/results/ab_step.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).with_name("results")
+NAMES = ("rbcsph_a", "rbcsph_b")
+ABSOLUTE_IMPORT = re.compile(r"^(\s*)(from|import) rbcsph\b", re.MULTILINE)
+
+
+def unpack(revision: str, name: str, folder: Path) -> None:
+    """rbcsph/ of ``revision`` (WORKTREE: the working tree) as package ``name`` in ``folder``."""
+    target = folder / name
+    if revision == "WORKTREE":
+        shutil.copytree(ROOT / "rbcsph", target, ignore=shutil.ignore_patterns("__pycache__"))
+    else:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "rbcsph"], check=True,
+                                 capture_output=True).stdout  # fmt: skip
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            extra = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}  # Python >= 3.11.4, 3.10.12
+            tar.extractall(folder / "unpacked", **extra)
+        shutil.move(folder / "unpacked" / "rbcsph", target)
+    for path in target.rglob("*.py"):  # absolute imports (and lazy ones by name) would load the installed rbcsph
+        text = ABSOLUTE_IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {name}", path.read_text())
+        path.write_text(text.replace('"rbcsph.', f'"{name}.'))
+
+
+def worker(args) -> None:
+    import importlib
+
+    import numpy as np
+    import taichi as ti
+
+    sys.path.insert(0, args.packages)
+    sys.path.insert(0, str(Path(__file__).parent))
+    from throughput import build_solver
+
+    runtimes = [importlib.import_module(f"{name}.runtime") for name in NAMES]
+    settings = runtimes[0].init_taichi("cpu", args.precision, threads=args.threads)
+    runtimes[1]._current = settings  # one Taichi runtime for both versions
+    solvers = [build_solver(2, args.particles, args.smoothing_ratio, args.profile, package=name) for name in NAMES]
+    for solver in solvers:
+        solver.run(steps=3)  # compiled and warm
+    seconds = [[], []]
+    for _ in range(args.samples):
+        for solver, times in zip(solvers, seconds):
+            ti.sync()
+            start = time.perf_counter()
+            solver.run(steps=args.steps)
+            ti.sync()
+            times.append((time.perf_counter() - start) / args.steps)
+    a, b = (np.array(t) for t in seconds)
+    ratio = b / a
+    density = [s.particles.get("density") for s in solvers]
+    quantiles = (10, 25, 50, 75, 90)
+    print(json.dumps({
+        "threads": args.threads,
+        "particles": solvers[0].particles.count,
+        "samples": args.samples,
+        "steps_per_sample": args.steps,
+        "ms_per_step_a": {f"p{q}": float(np.percentile(a, q)) * 1e3 for q in (0,) + quantiles},
+        "ms_per_step_b": {f"p{q}": float(np.percentile(b, q)) * 1e3 for q in (0,) + quantiles},
+        "ratio_b_over_a": {f"p{q}": float(np.percentile(ratio, q)) for q in quantiles},
+        "max_density_difference": float(np.abs(density[0] - density[1]).max() / np.abs(density[0]).max()),
+    }))  # fmt: skip
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("revision_a", help="git revision (or WORKTREE)")
+    parser.add_argument("revision_b", help="git revision (or WORKTREE)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--particles", type=int, default=80000)
+    parser.add_argument("--smoothing-ratio", type=float, default=1.5)
+    parser.add_argument("--profile", default="bare", choices=["bare", "defaults"])
+    parser.add_argument("--precision", default="f64", choices=["f64", "f32"])
+    parser.add_argument("--samples", type=int, default=60, help="A B pairs")
+    parser.add_argument("--steps", type=int, default=2, help="steps per sample")
+    parser.add_argument("--output", type=Path, default=RESULTS / "ab_step.json")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--packages", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        args.threads = args.threads[0]
+        worker(args)
+        return 0
+    report = {"revision_a": args.revision_a, "revision_b": args.revision_b, "smoothing_ratio": args.smoothing_ratio,
+              "profile": args.profile, "precision": args.precision, "runs": []}  # fmt: skip
+    with tempfile.TemporaryDirectory() as folder:
+        for name, revision in zip(NAMES, (args.revision_a, args.revision_b)):
+            unpack(revision, name, Path(folder))
+        for threads in args.threads:
+            command = [sys.executable, __file__, "--worker", "--packages", folder, "--threads", str(threads),
+                       "--particles", str(args.particles), "--smoothing-ratio", str(args.smoothing_ratio),
+                       "--profile", args.profile, "--precision", args.precision, "--samples", str(args.samples),
+                       "--steps", str(args.steps), args.revision_a, args.revision_b]  # fmt: skip
+            result = subprocess.run(command, capture_output=True, text=True)
+            if result.returncode != 0:
+                print(result.stderr[-3000:], file=sys.stderr)
+                return 1
+            run = json.loads(result.stdout.strip().splitlines()[-1])
+            report["runs"].append(run)
+            r = run["ratio_b_over_a"]
+            print(f"threads={threads} N={run['particles']}: step time B/A median {r['p50']:.3f} "
+                  f"(quartiles {r['p25']:.3f}-{r['p75']:.3f}) over {run['samples']} pairs; "
+                  f"A {run['ms_per_step_a']['p50']:.2f} ms, B {run['ms_per_step_b']['p50']:.2f} ms median; "
+                  f"density differs by {run['max_density_difference']:.1e}", flush=True)  # fmt: skip
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(report, indent=1) + "\n")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
