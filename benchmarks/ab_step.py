@@ -12,6 +12,7 @@ versions computed the same density.
 
     python benchmarks/ab_step.py HEAD~1 HEAD [--threads 1 2] [--particles 80000]
     python benchmarks/ab_step.py 0626c4a WORKTREE     # WORKTREE: the files as they are now
+    python benchmarks/ab_step.py 0626c4a HEAD --dim 3 --particles 256000 --smoothing-ratio 1.7 --threads 1 --steps 1
 
 Each thread count runs in its own process (Taichi's thread count is fixed at
 initialisation). Writes JSON (default benchmarks/results/ab_step.json).
@@ -67,7 +68,7 @@ def worker(args) -> None:
     runtimes = [importlib.import_module(f"{name}.runtime") for name in NAMES]
     settings = runtimes[0].init_taichi("cpu", args.precision, threads=args.threads)
     runtimes[1]._current = settings  # one Taichi runtime for both versions
-    solvers = [build_solver(2, args.particles, args.smoothing_ratio, args.profile, package=name) for name in NAMES]
+    solvers = [build_solver(args.dim, args.particles, args.smoothing_ratio, args.profile, package=name) for name in NAMES]
     for solver in solvers:
         solver.run(steps=3)  # compiled and warm
     seconds = [[], []]
@@ -99,6 +100,7 @@ def main(argv=None) -> int:
     parser.add_argument("revision_a", help="git revision (or WORKTREE)")
     parser.add_argument("revision_b", help="git revision (or WORKTREE)")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--dim", type=int, default=2, choices=[2, 3])
     parser.add_argument("--particles", type=int, default=80000)
     parser.add_argument("--smoothing-ratio", type=float, default=1.5)
     parser.add_argument("--profile", default="bare", choices=["bare", "defaults"])
@@ -113,16 +115,18 @@ def main(argv=None) -> int:
         args.threads = args.threads[0]
         worker(args)
         return 0
-    report = {"revision_a": args.revision_a, "revision_b": args.revision_b, "smoothing_ratio": args.smoothing_ratio,
+    report = {"revision_a": args.revision_a, "revision_b": args.revision_b, "dim": args.dim,
+              "smoothing_ratio": args.smoothing_ratio,
               "profile": args.profile, "precision": args.precision, "runs": []}  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         for name, revision in zip(NAMES, (args.revision_a, args.revision_b)):
             unpack(revision, name, Path(folder))
         for threads in args.threads:
             command = [sys.executable, __file__, "--worker", "--packages", folder, "--threads", str(threads),
-                       "--particles", str(args.particles), "--smoothing-ratio", str(args.smoothing_ratio),
-                       "--profile", args.profile, "--precision", args.precision, "--samples", str(args.samples),
-                       "--steps", str(args.steps), args.revision_a, args.revision_b]  # fmt: skip
+                       "--dim", str(args.dim), "--particles", str(args.particles),
+                       "--smoothing-ratio", str(args.smoothing_ratio), "--profile", args.profile,
+                       "--precision", args.precision, "--samples", str(args.samples), "--steps", str(args.steps),
+                       args.revision_a, args.revision_b]  # fmt: skip
             result = subprocess.run(command, capture_output=True, text=True)
             if result.returncode != 0:
                 print(result.stderr[-3000:], file=sys.stderr)
@@ -130,7 +134,7 @@ def main(argv=None) -> int:
             run = json.loads(result.stdout.strip().splitlines()[-1])
             report["runs"].append(run)
             r = run["ratio_b_over_a"]
-            print(f"threads={threads} N={run['particles']}: step time B/A median {r['p50']:.3f} "
+            print(f"threads={threads} {args.dim}-D N={run['particles']}: step time B/A median {r['p50']:.3f} "
                   f"(quartiles {r['p25']:.3f}-{r['p75']:.3f}) over {run['samples']} pairs; "
                   f"A {run['ms_per_step_a']['p50']:.2f} ms, B {run['ms_per_step_b']['p50']:.2f} ms median; "
                   f"density differs by {run['max_density_difference']:.1e}", flush=True)  # fmt: skip
