@@ -471,9 +471,8 @@ class CellList:
         if not hasattr(self, "_signature_fields"):  # allocated once: new fields would recompile the kernel
             self._signature_fields = tuple(tuple(ti.field(ti.f64, self.capacity) for _ in range(3)) for _ in range(2))
         own, partner = self._signature_fields
-        for fields in self._signature_fields:
-            for field in fields:
-                field.fill(0.0)
+        for field in partner:  # own is assigned by the visit; the finish adds the partners' sides
+            field.fill(0.0)
         for phase in range(self.phases):
             self._pair_once_signatures((particles.position, own, partner, bool(every), int(pad)), phase)
         return np.stack([o.to_numpy() for o in own], axis=1)

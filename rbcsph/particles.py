@@ -40,6 +40,11 @@ class FieldSpec:
     checkpointed: bool = True  # part of the restartable state
     doc: str = ""
 
+    @property
+    def moved_for_walls_only(self) -> bool:
+        """Permuted for wall particles only (fluid_derived or wall_data)."""
+        return self.permuted and (self.fluid_derived or self.wall_data)
+
 
 FIELDS = (
     FieldSpec("position", "m", "vector", doc="x_a"),
@@ -99,11 +104,11 @@ class ParticleSet:
         # scratch copy in one parallel loop and copies back in a second: two
         # kernel tasks per step instead of two per field (at small N the task
         # launches, not the copies, set the cost).
-        moved = [s for s in FIELDS if s.permuted and not (s.fluid_derived or s.wall_data)]
+        moved = [s for s in FIELDS if s.permuted and not s.moved_for_walls_only]
         self._moved = [getattr(self, s.name) for s in moved]
         self._scratch = [self._allocate(s) for s in moved]
         self._kind_scratch = self._scratch[[s.name for s in moved].index("kind")]
-        walls_only = [s for s in FIELDS if s.permuted and (s.fluid_derived or s.wall_data)]
+        walls_only = [s for s in FIELDS if s.moved_for_walls_only]
         self._moved_for_walls = [getattr(self, s.name) for s in walls_only]
         self._scratch_for_walls = [self._allocate(s) for s in walls_only]
 

@@ -81,9 +81,9 @@ def test_walled_cell_with_anti_clumping_terms(loops, monkeypatch):
     # The wall geometry is moved for wall particles only; through the reorderings each
     # wall keeps its own, and the state exports 0 for the fluid.
     assert (solver.particles.get("identity") != np.arange(solver.particles.count)).any()  # it was reordered
+    state = solver.particles.state()
     for name in wall_data:
         assert np.array_equal(solver.get(name)[walls], geometry[name]), name
-        state = solver.particles.state()
         assert not state[name][state["kind"] == 0].any(), name
     once, gather = both_ways(solver)
     kind = solver.particles.get("kind")
