@@ -107,6 +107,14 @@ class CellList:
         self.layers = self.cells[-1]
         self.stripes = 1 if self.layers < 2 else 2 * min(STRIPES_PER_PHASE, self.layers // 2)
         self.phases = min(self.stripes, 2)
+        # The forward half of a cell's stencil (for_each_pair_once): the own row and
+        # the rows after it, each in (periodic x) two parts, entry 0 the own row's part 0.
+        self.forward_rows = (3 ** (dim - 1) + 1) // 2
+        self.row_parts = 2 if self.periodic[0] else 1
+        entries = self.forward_rows * self.row_parts
+        self.Stencil = ti.types.struct(begin=ti.types.vector(entries, ti.i32), end=ti.types.vector(entries, ti.i32),
+                                       limit=ti.types.vector(entries, ti.i32),
+                                       shift=ti.types.matrix(entries, dim, float))  # fmt: skip
         self.start = ti.field(ti.i32, self.cell_count + 1)
         self.fill = ti.field(ti.i32, self.cell_count)
         self.cell_of_particle = ti.field(ti.i32, capacity)
@@ -185,17 +193,23 @@ class CellList:
 
     # -- pairs-once passes in stripes ---------------------------------------------------
     @ti.func
-    def stripe_range(self, stripe):
-        """Particle index range [begin, end) of stripe ``stripe`` (valid after :meth:`build`)."""
+    def stripe_cells(self, stripe):
+        """Cell range [first, last) of stripe ``stripe``."""
         layer_cells = self.cell_count // self.layers
         first = stripe * self.layers // self.stripes
         last = (stripe + 1) * self.layers // self.stripes
-        return self.start[first * layer_cells], self.start[last * layer_cells]
+        return first * layer_cells, last * layer_cells
+
+    @ti.func
+    def stripe_range(self, stripe):
+        """Particle index range [begin, end) of stripe ``stripe`` (valid after :meth:`build`)."""
+        first, last = self.stripe_cells(stripe)
+        return self.start[first], self.start[last]
 
     @ti.func
     def for_each_particle_in_stripes(self, body: ti.template(), finish: ti.template(), context: ti.template(),
                                      phase):
-        """Call ``body(i, context)`` for every particle of the stripes of phase ``phase``
+        """Call ``body(i, stencil, context)`` for every particle of the stripes of phase ``phase``
         (0 or 1; :attr:`phases` of them, one kernel launch each, in order), in parallel
         where that is safe for a pairs-once pass (:meth:`for_each_pair_once`): a
         particle writes to partners in its own cell layer and the next one up, so the
@@ -205,7 +219,9 @@ class CellList:
         stripe meets the first in the other phase). Inside a stripe the particles run
         in order, and the stripes do not depend on the number of threads, so neither
         do the sums. Call from a kernel's top level (the loop here is the kernel's
-        parallel loop).
+        parallel loop). ``stencil`` is the forward half of the particle's cell stencil
+        (:meth:`forward_stencil`), for :meth:`for_each_pair_once`: the stripes run cell
+        by cell, and the row ranges are found once per cell instead of once per particle.
 
         ``finish(i, context)`` is called once for every particle, as soon as its sums
         are complete: in the last phase, after an odd stripe has run, for its own
@@ -223,8 +239,11 @@ class CellList:
             if slot % STRIPE_SLOT == 0:
                 stripe = 2 * (slot // STRIPE_SLOT) + phase
                 begin, end = self.stripe_range(stripe)
-                for i in range(begin, end):
-                    body(i, context)
+                first_cell, last_cell = self.stripe_cells(stripe)
+                for cell in range(first_cell, last_cell):
+                    stencil = self.forward_stencil(cell)  # once per cell, not per particle
+                    for i in range(self.start[cell], self.start[cell + 1]):
+                        body(i, stencil, context)
                 if phase == self.phases - 1:
                     # This stripe, then (two phases) the one above: one loop, so that
                     # ``finish`` is compiled once (twice added 1.5 s to a cold first step).
@@ -298,12 +317,14 @@ class CellList:
         self._for_each(i, position, pair, acc, True, pad, (), load)
 
     @ti.func
-    def for_each_pair_once(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
+    def for_each_pair_once(self, i, stencil, position: ti.template(), pair: ti.template(), acc: ti.template(),
                            partner: ti.template(), every: ti.template() = False, pad: ti.template() = 1,
                            load: ti.template() = particle_index):
         """Visit each unordered pair {i, j} of the stencil once, from
         the particle that has the other in the forward half of its stencil (the rest of
-        its own row range after i, then the rows above). ``pair(a, b, r_ij, r2, acc)``
+        its own row range after i, then the rows above). ``stencil`` is that half of
+        i's cell (:meth:`forward_stencil`, as :meth:`for_each_particle_in_stripes` passes
+        it). ``pair(a, b, r_ij, r2, acc)``
         (a = load(i), b = load(j), as in :meth:`for_each_neighbour`) gives i's side into
         ``acc``; ``pair(b, a, -r_ij, r2, acc_j)`` gives j's side, which is added to
         ``partner[k][j]`` (one scalar field per component of acc).
@@ -316,7 +337,52 @@ class CellList:
         LLVM cannot keep i's values in registers itself (they might alias), hence
         ``load``: the pair loop vectorises only if ``pair`` reads nothing of i but ``a``.
         """
-        self._for_each(i, position, pair, acc, every, pad, partner, load)
+        a = load(i)
+        xi = position[i]
+        # A runtime loop over the rows: the pair code is compiled once per pass.
+        for k in range(self.forward_rows * self.row_parts):
+            begin = stencil.begin[k]
+            if k == 0:
+                begin = i + 1  # the own row: only the candidates after i
+            image = xi  # x_i shifted by the period where the row wraps
+            for d in ti.static(range(self.dim)):
+                image[d] = xi[d] + stencil.shift[k, d]
+            self._scan_range(i, a, image, begin, stencil.end[k], position, pair, acc, every, pad, stencil.limit[k],
+                             partner, load)  # fmt: skip
+
+    @ti.func
+    def forward_stencil(self, cell):
+        """The forward half of cell ``cell``'s stencil, for :meth:`for_each_pair_once`: per
+        row part, the particle range [begin, end), the end of the row's particles and
+        the periodic shift of x_i. Entry 0 is the own row inside the box (the visit
+        starts it after i); the own row's part across a periodic x seam is kept only
+        to the right (the cells to the left see this one across the seam on their
+        right); rows outside the box are empty."""
+        ci = ti.Vector.zero(ti.i32, self.dim)
+        rest = cell
+        for d in ti.static(range(self.dim)):
+            ci[d] = rest % self.cells[d]
+            rest //= self.cells[d]
+        stencil = self.Stencil(begin=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
+                               end=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
+                               limit=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
+                               shift=ti.Matrix.zero(float, self.forward_rows * self.row_parts, self.dim))  # fmt: skip
+        own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
+        for r in ti.static(range(self.forward_rows)):  # static: set-up code only, no pair code
+            row, shift, valid = self._stencil_row(ci, ti.Vector.zero(float, self.dim), own_row + r)
+            if valid:
+                for part in ti.static(range(self.row_parts)):
+                    begin, end, limit, image = self._row_part(ci[0], row, shift, part)
+                    if ti.static(r == 0 and part == 1):
+                        if ci[0] - self.x_reach < 0:
+                            end = begin
+                    k = ti.static(r * self.row_parts + part)
+                    stencil.begin[k] = begin
+                    stencil.end[k] = end
+                    stencil.limit[k] = limit
+                    for d in ti.static(range(self.dim)):
+                        stencil.shift[k, d] = image[d]
+        return stencil
 
     @ti.func
     def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template(),
@@ -324,31 +390,21 @@ class CellList:
         a = load(i)
         xi = position[i]
         ci = self.cell_coordinates(xi)
-        own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
         # Runtime loops over rows and row parts, not ti.static ones: the pair code
         # is then compiled once per pass instead of once per row and part
         # (18 times in 3-D), which dominated the compile time.
-        for row_code in range(own_row if ti.static(len(partner) > 0) else 0, 3 ** (self.dim - 1)):
+        for row_code in range(3 ** (self.dim - 1)):
             row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
                 for part in range(2 if ti.static(self.periodic[0]) else 1):
                     begin, end, limit, image = self._row_part(ci[0], row, shifted, part)
-                    if ti.static(len(partner) > 0):
-                        # Pairs once: in the own row only the candidates after i, and
-                        # across a periodic x seam only the cells to the right (those
-                        # to the left see i across the seam on their right).
-                        if row_code == own_row:
-                            if part == 0:
-                                begin = i + 1
-                            elif ci[0] - self.x_reach < 0:
-                                end = begin
                     self._scan_range(i, a, image, begin, end, position, pair, acc, every, pad, limit, partner, load)
 
     @ti.func
     def _stencil_row(self, ci, xi, row_code):
         """Cell coordinates of stencil row ``row_code`` (base-3 digits: offsets -1..1
-        along y, z), x_i shifted by the period where the row wraps, and whether the
-        row lies inside the box."""
+        along y, z), x_i shifted by the period where the row wraps (given x_i = 0:
+        the shift), and whether the row lies inside the box."""
         row = ci
         shifted = xi
         valid = True
@@ -442,13 +498,13 @@ class CellList:
         return out
 
     @ti.func
-    def _signature_visit(self, i, context: ti.template()):
+    def _signature_visit(self, i, stencil, context: ti.template()):
         position, own, partner, every, pad = ti.static(context)
         acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
         if ti.static(every):
-            self.for_each_pair_once(i, position, self._collect_candidate, acc, partner, True, pad)
+            self.for_each_pair_once(i, stencil, position, self._collect_candidate, acc, partner, True, pad)
         else:
-            self.for_each_pair_once(i, position, self._collect_pair, acc, partner)
+            self.for_each_pair_once(i, stencil, position, self._collect_pair, acc, partner)
         for k in ti.static(range(3)):
             own[k][i] = acc[k]
 

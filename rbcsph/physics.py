@@ -258,11 +258,11 @@ class Physics:
             sums[k][i] = 0.0
 
     @ti.func
-    def _density_once(self, i, sums: ti.template()):
+    def _density_once(self, i, stencil, sums: ti.template()):
         acc = ti.Vector([0.0, 0.0])
         a = self.state(i)
         self.density_pair(a, a, ti.Vector.zero(float, self.dim), 0.0, acc)  # the self term
-        self.cells.for_each_pair_once(i, self.particles.position, self.density_pair, acc, sums, True,
+        self.cells.for_each_pair_once(i, stencil, self.particles.position, self.density_pair, acc, sums, True,
                                       DENSITY_ONCE_SCAN_PAD, self.state)
         for k in ti.static(range(2)):
             sums[k][i] = sums[k][i] + acc[k]  # not +=: no atomic (stripes)
@@ -508,16 +508,16 @@ class Physics:
         self._finish_rates(i, acc)
 
     @ti.func
-    def _rates_once(self, i, sums: ti.template()):
+    def _rates_once(self, i, stencil, sums: ti.template()):
         p = self.particles
         acc = ti.Vector.zero(float, 2 * self.dim + 1)
         # A fluid particle without wall neighbours: all its pairs are fluid-fluid, the
         # branch-free form (needs the wall counts of update_density_and_state).
         if p.kind[i] == FLUID and p.wall_neighbours[i] == 0:
-            self.cells.for_each_pair_once(i, p.position, self.fluid_rates_pair, acc, sums, True, RATES_SCAN_PAD,
+            self.cells.for_each_pair_once(i, stencil, p.position, self.fluid_rates_pair, acc, sums, True, RATES_SCAN_PAD,
                                           self.state)
         else:
-            self.cells.for_each_pair_once(i, p.position, self.rates_pair, acc, sums, False, 1, self.state)
+            self.cells.for_each_pair_once(i, stencil, p.position, self.rates_pair, acc, sums, False, 1, self.state)
         for k in ti.static(range(2 * self.dim + 1)):
             sums[k][i] = sums[k][i] + acc[k]  # not +=: no atomic (stripes)
 
