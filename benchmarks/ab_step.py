@@ -81,7 +81,8 @@ def worker(args) -> None:
             times.append((time.perf_counter() - start) / args.steps)
     a, b = (np.array(t) for t in seconds)
     ratio = b / a
-    density = [s.particles.get("density") for s in solvers]
+    # In creation order: two versions with different cell grids sort the particles differently.
+    density = [s.particles.get("density")[np.argsort(s.particles.get("identity"))] for s in solvers]
     quantiles = (10, 25, 50, 75, 90)
     print(json.dumps({
         "threads": args.threads,
