@@ -368,15 +368,16 @@ class CellList:
                                limit=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
                                shift=ti.Matrix.zero(float, self.forward_rows * self.row_parts, self.dim))  # fmt: skip
         own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
-        for r in ti.static(range(self.forward_rows)):  # static: set-up code only, no pair code
+        # Runtime loops (ti.static ones unrolled this 4 times in 2-D, 10 times in 3-D:
+        # +2 and +3 s on a cold first step).
+        for r in range(self.forward_rows):
             row, shift, valid = self._stencil_row(ci, ti.Vector.zero(float, self.dim), own_row + r)
             if valid:
-                for part in ti.static(range(self.row_parts)):
+                for part in range(self.row_parts):
                     begin, end, limit, image = self._row_part(ci[0], row, shift, part)
-                    if ti.static(r == 0 and part == 1):
-                        if ci[0] - self.x_reach < 0:
-                            end = begin
-                    k = ti.static(r * self.row_parts + part)
+                    if r == 0 and part == 1 and ci[0] - self.x_reach < 0:
+                        end = begin
+                    k = r * self.row_parts + part
                     stencil.begin[k] = begin
                     stencil.end[k] = end
                     stencil.limit[k] = limit
