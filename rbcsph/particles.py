@@ -80,6 +80,19 @@ FIELDS = (
 )
 
 
+def storage_length(count: int) -> int:
+    """The allocated length of the per-particle fields for ``count`` particles: a
+    multiple of 8 with an odd quotient, so that the fields, laid out one after the
+    other, start 64 B x odd (f64) or 32 B x odd (i32) apart modulo 4 KiB. At equal
+    offsets modulo 4 KiB (N = 256 000: 2 048 000 B = 500 pages) the 16 streams of a
+    pair scan share one L1 set and alias in the load-store unit: the 3-D step ran
+    15-25 % slower there (docs/performance.md, session 7)."""
+    length = -(-count // 8) * 8
+    if (length // 8) % 2 == 0:
+        length += 8
+    return length
+
+
 @ti.data_oriented
 class ParticleSet:
     """All particles (fluid and wall) of one simulation, stored as SoA fields.
@@ -96,6 +109,7 @@ class ParticleSet:
             raise ValueError("a ParticleSet needs at least one particle")
         self.dim = dim
         self.count = count
+        self.storage = storage_length(count)  # the loops run over count; the rest is padding
         self.serial_loops = serial_loops(count)  # one CPU thread or few particles: no thread-pool dispatch
         self.specs = {spec.name: spec for spec in FIELDS}
         for spec in FIELDS:
@@ -114,17 +128,17 @@ class ParticleSet:
 
     def _allocate(self, spec: FieldSpec):
         if spec.shape == "vector":
-            return ti.Vector.field(self.dim, float, self.count, layout=ti.Layout.SOA)
-        return ti.field(ti.i32 if spec.dtype == "int" else float, self.count)
+            return ti.Vector.field(self.dim, float, self.storage, layout=ti.Layout.SOA)
+        return ti.field(ti.i32 if spec.dtype == "int" else float, self.storage)
 
     def __repr__(self):
-        kinds = np.bincount(self.kind.to_numpy(), minlength=3)
+        kinds = np.bincount(self.get("kind"), minlength=3)
         return f"ParticleSet(dim={self.dim}, fluid={kinds[FLUID]}, walls={kinds[1] + kinds[2]})"
 
     # -- NumPy access -------------------------------------------------------
     def get(self, name: str) -> np.ndarray:
         """A copy of one field as a NumPy array (in the current particle order)."""
-        return getattr(self, name).to_numpy()
+        return getattr(self, name).to_numpy()[: self.count]
 
     def set(self, name: str, values) -> None:
         field = getattr(self, name)
@@ -133,7 +147,8 @@ class ParticleSet:
         # launched a kernel (23 calls took 1.3 s of a 5 s warm start at 80k).
         dtype = np.int32 if spec.dtype == "int" else (np.float64 if field.dtype == ti.f64 else np.float32)
         shape = (self.count, self.dim) if spec.shape == "vector" else (self.count,)
-        array = np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=dtype), shape))
+        array = np.zeros((self.storage,) + shape[1:], dtype=dtype)  # the padding stays zero
+        array[: self.count] = np.broadcast_to(np.asarray(values, dtype=dtype), shape)
         field.from_numpy(array)
 
     def state(self) -> dict[str, np.ndarray]:

@@ -163,7 +163,7 @@ class Physics:
         # the first two): j's side of each pair, when pairs are visited once.
         self._partner = ()
         if self.pairs_once:
-            self._partner = tuple(ti.field(float, particles.count) for _ in range(2 * self.dim + 1))
+            self._partner = tuple(ti.field(float, particles.storage) for _ in range(2 * self.dim + 1))
         # What the pair functions read of a particle (PairState, loaded by ``state``):
         # the loops load i's once per particle, so that it stays in registers.
         self.PairState = ti.types.struct(

@@ -7,7 +7,7 @@ import pytest
 import rbcsph.runtime
 from rbcsph.geometry import jitter, periodic_lattice
 from rbcsph.neighbours import X_SUBDIVISION, CellList
-from rbcsph.particles import ParticleSet
+from rbcsph.particles import ParticleSet, storage_length
 
 COUNT = 600
 SUPPORT = 0.29  # not a multiple of any lattice spacing used below
@@ -111,6 +111,24 @@ def test_cells_are_in_order_and_reproducible():
     np.testing.assert_array_equal(orders[0], orders[1])
     start = cells.start.to_numpy()
     assert start[0] == 0 and start[-1] == COUNT and np.all(np.diff(start) >= 0)
+
+
+def test_particle_fields_are_padded_apart():
+    """The fields' allocated length is a multiple of 8 with an odd quotient, so that
+    fields laid out one after another do not start at equal offsets modulo 4 KiB;
+    the padding never shows: get and set see the particles only."""
+    for count in (1, 8, 9, COUNT, 80_036, 256_000):
+        length = storage_length(count)
+        assert count <= length < count + 16 and length % 8 == 0 and (length // 8) % 2 == 1
+        assert (8 * length) % 4096 != 0 and (4 * length) % 4096 != 0
+    count = 608  # 76 x 8: padded to 616
+    particles = ParticleSet(2, count)
+    assert particles.temperature.shape == (616,) and particles.storage == 616
+    particles.set("temperature", np.arange(count, dtype=float))
+    particles.set("position", np.ones((count, 2)))
+    np.testing.assert_array_equal(particles.get("temperature"), np.arange(count))
+    assert particles.get("position").shape == (count, 2)
+    assert not particles.temperature.to_numpy()[count:].any()  # the padding stays zero
 
 
 def test_periodic_box_too_small_is_an_error():
