@@ -111,7 +111,7 @@ class CellList:
         # the rows after it, each in (periodic x) two parts, entry 0 the own row's part 0.
         self.forward_rows = (3 ** (dim - 1) + 1) // 2
         self.row_parts = 2 if self.periodic[0] else 1
-        entries = self.forward_rows * self.row_parts
+        self.stencil_entries = entries = self.forward_rows * self.row_parts
         self.Stencil = ti.types.struct(begin=ti.types.vector(entries, ti.i32), end=ti.types.vector(entries, ti.i32),
                                        limit=ti.types.vector(entries, ti.i32),
                                        shift=ti.types.matrix(entries, dim, float))  # fmt: skip
@@ -238,8 +238,8 @@ class CellList:
         for slot in range((self.stripes - phase + 1) // 2 * STRIPE_SLOT):
             if slot % STRIPE_SLOT == 0:
                 stripe = 2 * (slot // STRIPE_SLOT) + phase
-                begin, end = self.stripe_range(stripe)
                 first_cell, last_cell = self.stripe_cells(stripe)
+                begin, end = self.start[first_cell], self.start[last_cell]
                 for cell in range(first_cell, last_cell):
                     stencil = self.forward_stencil(cell)  # once per cell, not per particle
                     for i in range(self.start[cell], self.start[cell + 1]):
@@ -300,7 +300,7 @@ class CellList:
 
         Valid only after :meth:`build` (particles in cell order).
         """
-        self._for_each(i, position, pair, acc, False, 1, (), load)
+        self._for_each(i, position, pair, acc, False, 1, load)
 
     @ti.func
     def for_each_candidate(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(),
@@ -314,7 +314,7 @@ class CellList:
         stencil, but an unpredictable branch per candidate costs more (the
         rates pass ran ~1.6x faster this way at 80k particles).
         """
-        self._for_each(i, position, pair, acc, True, pad, (), load)
+        self._for_each(i, position, pair, acc, True, pad, load)
 
     @ti.func
     def for_each_pair_once(self, i, stencil, position: ti.template(), pair: ti.template(), acc: ti.template(),
@@ -340,7 +340,7 @@ class CellList:
         a = load(i)
         xi = position[i]
         # A runtime loop over the rows: the pair code is compiled once per pass.
-        for k in range(self.forward_rows * self.row_parts):
+        for k in range(self.stencil_entries):
             begin = stencil.begin[k]
             if k == 0:
                 begin = i + 1  # the own row: only the candidates after i
@@ -363,10 +363,10 @@ class CellList:
         for d in ti.static(range(self.dim)):
             ci[d] = rest % self.cells[d]
             rest //= self.cells[d]
-        stencil = self.Stencil(begin=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
-                               end=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
-                               limit=ti.Vector.zero(ti.i32, self.forward_rows * self.row_parts),
-                               shift=ti.Matrix.zero(float, self.forward_rows * self.row_parts, self.dim))  # fmt: skip
+        stencil = self.Stencil(begin=ti.Vector.zero(ti.i32, self.stencil_entries),
+                               end=ti.Vector.zero(ti.i32, self.stencil_entries),
+                               limit=ti.Vector.zero(ti.i32, self.stencil_entries),
+                               shift=ti.Matrix.zero(float, self.stencil_entries, self.dim))  # fmt: skip
         own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
         # Runtime loops (ti.static ones unrolled this 4 times in 2-D, 10 times in 3-D:
         # +2 and +3 s on a cold first step).
@@ -387,7 +387,8 @@ class CellList:
 
     @ti.func
     def _for_each(self, i, position: ti.template(), pair: ti.template(), acc: ti.template(), every: ti.template(),
-                  pad: ti.template(), partner: ti.template(), load: ti.template()):
+                  pad: ti.template(), load: ti.template()):
+        # Gather only: the pairs-once visit scans the cell stencils of forward_stencil.
         a = load(i)
         xi = position[i]
         ci = self.cell_coordinates(xi)
@@ -397,9 +398,9 @@ class CellList:
         for row_code in range(3 ** (self.dim - 1)):
             row, shifted, valid = self._stencil_row(ci, xi, row_code)
             if valid:
-                for part in range(2 if ti.static(self.periodic[0]) else 1):
+                for part in range(self.row_parts):
                     begin, end, limit, image = self._row_part(ci[0], row, shifted, part)
-                    self._scan_range(i, a, image, begin, end, position, pair, acc, every, pad, limit, partner, load)
+                    self._scan_range(i, a, image, begin, end, position, pair, acc, every, pad, limit, (), load)
 
     @ti.func
     def _stencil_row(self, ci, xi, row_code):
