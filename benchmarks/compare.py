@@ -431,62 +431,109 @@ def worker_first_step(args) -> None:
     }))  # fmt: skip
 
 
-def compile_times(sizes: list[str], ratio: float) -> list[dict]:
-    """Cold (empty offline cache) then warm (same cache) fresh processes, for each size."""
+def compile_times(sizes: list[str], ratio: float, rounds: int = 1) -> list[dict]:
+    """Cold (empty offline cache) then warm (same cache) fresh processes, for each size; ``rounds``
+    times over all sizes (A B A B), each round with new caches. Every process is reported."""
     out = []
-    for size in sizes:
-        cache = tempfile.mkdtemp(prefix="rbcsph-ticache-")
-        env = worker_env(cache)
-        try:
-            for state in ("cold", "warm"):
-                result, wall = run_worker(["first-step", "--size", size, "--ratio", str(ratio)], env=env)
-                result.update(cache=state, subprocess_wall_seconds=wall)
-                out.append(result)
-                print(f"compile {state}: {result['dim']}-D N={result['particles']}: "
-                      f"start->first step {result['process_start_to_first_step_seconds']:.1f} s "
-                      f"({result['process_cpu_seconds_to_first_step']:.1f} CPU s) "
-                      f"(import {result['import_seconds']:.1f}, init {result['init_seconds']:.1f}, "
-                      f"build {result['build_seconds']:.1f}, first step {result['first_step_seconds']:.1f}, "
-                      f"second step {result['second_step_seconds']:.2f}); load {result['load_average'][0]}",
-                      flush=True)  # fmt: skip
-        finally:
-            shutil.rmtree(cache, ignore_errors=True)
+    for round_ in range(rounds):
+        for size in sizes:
+            cache = tempfile.mkdtemp(prefix="rbcsph-ticache-")
+            env = worker_env(cache)
+            try:
+                for state in ("cold", "warm"):
+                    result, wall = run_worker(["first-step", "--size", size, "--ratio", str(ratio)], env=env)
+                    result.update(cache=state, round=round_, subprocess_wall_seconds=wall)
+                    out.append(result)
+                    print(f"round {round_}: compile {state}: {result['dim']}-D N={result['particles']}: "
+                          f"start->first step {result['process_start_to_first_step_seconds']:.1f} s "
+                          f"({result['process_cpu_seconds_to_first_step']:.1f} CPU s) "
+                          f"(import {result['import_seconds']:.1f}, init {result['init_seconds']:.1f}, "
+                          f"build {result['build_seconds']:.1f}, first step {result['first_step_seconds']:.1f}, "
+                          f"second step {result['second_step_seconds']:.2f}); load {result['load_average'][0]}",
+                          flush=True)  # fmt: skip
+            finally:
+                shutil.rmtree(cache, ignore_errors=True)
     return out
+
+
+def best_compile_times(runs: list[dict]) -> list[dict]:
+    """The fastest process of each (size, cache state) over the rounds, with every round's time."""
+    best: dict[tuple, dict] = {}
+    for run in runs:
+        key = (run["dim"], run["particles"], run["cache"])
+        seconds = run["process_start_to_first_step_seconds"]
+        if key not in best or seconds < best[key]["process_start_to_first_step_seconds"]:
+            best[key] = run
+    return [dict(run, rounds_seconds=[r["process_start_to_first_step_seconds"] for r in runs
+                                      if (r["dim"], r["particles"], r["cache"]) == key])
+            for key, run in best.items()]  # fmt: skip
 
 
 def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: int | None = None,
-            deadline: float = math.inf) -> list[dict]:
-    """One fresh 1-thread process per size. A size whose predicted wall time (the last point of the same
-    dimension: its set-up as is, its stepping scaled by N, +20 %) would pass ``deadline`` is skipped."""
+            deadline: float = math.inf, rounds: int = 1) -> list[dict]:
+    """One fresh 1-thread process per size and round; the rounds go over all sizes in turn (A B C A B C),
+    so that a slow minute of the shared host hits every size alike, not the few measured in it. A size
+    whose predicted wall time would pass ``deadline`` is skipped: in the first round predicted from the
+    last point of the same dimension (its set-up as is, its stepping scaled by N, +20 %), later from
+    its own first round. Returns every process's result, each with its ``round``."""
     out = []
     last: dict[int, list[tuple[int, float, float]]] = {}
-    for size in sizes:
-        dim, count = parse_size(size)
-        if dim in last:
-            n_last, wall_last, build_last = last[dim][-1]
-            predicted = 1.2 * (build_last + max(wall_last - build_last, 0.0) * max(1.0, count / n_last))
-            if time.time() + predicted > deadline:
-                print(f"scaling {size}: skipped, predicted {predicted:.0f} s would pass the time budget", flush=True)
-                out.append({"dim": dim, "requested": count, "skipped": f"time budget (predicted {predicted:.0f} s)"})
+    own: dict[str, float] = {}
+    for round_ in range(rounds):
+        for size in sizes:
+            dim, count = parse_size(size)
+            predicted = None
+            if size in own:
+                predicted = 1.2 * own[size]
+            elif dim in last:
+                n_last, wall_last, build_last = last[dim][-1]
+                predicted = 1.2 * (build_last + max(wall_last - build_last, 0.0) * max(1.0, count / n_last))
+            if predicted is not None and time.time() + predicted > deadline:
+                print(f"round {round_}: scaling {size}: skipped, predicted {predicted:.0f} s would pass the time "
+                      "budget", flush=True)  # fmt: skip
+                out.append({"dim": dim, "requested": count, "round": round_,
+                            "skipped": f"time budget (predicted {predicted:.0f} s)"})  # fmt: skip
                 continue
-        cases = json.dumps([{"dim": dim, "count": count, "ratio": ratio}])
-        try:
-            (result,), wall = run_worker(["rbcsph", "--threads", "1", "--cases", cases, "--target", str(target),
-                                          "--chunks", str(chunks)] + (["--steps", str(steps)] if steps else []))
-        except (RuntimeError, subprocess.TimeoutExpired) as error:
-            print(f"scaling {size}: failed: {str(error)[-500:]}", flush=True)
-            out.append({"dim": dim, "requested": count, "error": str(error)[-2000:]})
-            continue
-        result["subprocess_wall_seconds"] = wall
-        last.setdefault(dim, []).append((result["particles"], wall, result["build_seconds"] + result["first_step_seconds"]))
-        out.append(result)
-        print(f"scaling {dim}-D N={result['particles']:>8d}: {result['cpu_seconds_per_step'] / result['particles'] * 1e9:7.1f}"
-              f" CPU-ns/particle-step, {result['seconds_per_step'] / result['particles'] * 1e9:7.1f} wall "
-              f"({result['particle_steps_per_second'] / 1e6:.3f} M/s, "
-              f"{result['neighbours_per_particle']:.1f} neighbours), fields {result['field_bytes_per_particle']:.0f} B/particle,"
-              f" RSS growth {result['rss_growth_bytes_per_particle']:.0f} B/particle; load {result['load_average'][0]}",
-              flush=True)  # fmt: skip
+            cases = json.dumps([{"dim": dim, "count": count, "ratio": ratio}])
+            try:
+                (result,), wall = run_worker(["rbcsph", "--threads", "1", "--cases", cases, "--target", str(target),
+                                              "--chunks", str(chunks)] + (["--steps", str(steps)] if steps else []))
+            except (RuntimeError, subprocess.TimeoutExpired) as error:
+                print(f"round {round_}: scaling {size}: failed: {str(error)[-500:]}", flush=True)
+                out.append({"dim": dim, "requested": count, "round": round_, "error": str(error)[-2000:]})
+                continue
+            result.update(round=round_, subprocess_wall_seconds=wall)
+            own[size] = wall
+            set_up = result["build_seconds"] + result["first_step_seconds"]
+            last.setdefault(dim, []).append((result["particles"], wall, set_up))
+            out.append(result)
+            print(f"round {round_}: scaling {dim}-D N={result['particles']:>8d}: "
+                  f"{result['cpu_seconds_per_step'] / result['particles'] * 1e9:7.1f}"
+                  f" CPU-ns/particle-step, {result['seconds_per_step'] / result['particles'] * 1e9:7.1f} wall "
+                  f"({result['particle_steps_per_second'] / 1e6:.3f} M/s, "
+                  f"{result['neighbours_per_particle']:.1f} neighbours), fields "
+                  f"{result['field_bytes_per_particle']:.0f} B/particle, RSS growth "
+                  f"{result['rss_growth_bytes_per_particle']:.0f} B/particle; load {result['load_average'][0]}",
+                  flush=True)  # fmt: skip
     return out
+
+
+def best_scaling_points(runs: list[dict]) -> list[dict]:
+    """Per size, the round with the least CPU time per step, with every round's figure
+    (``rounds_cpu_ns_per_particle_step``: pairs of round and ns); sizes that never ran keep their
+    skip or error entry."""
+    done = [r for r in runs if "particles" in r]
+    best: dict[tuple, dict] = {}
+    for run in done:
+        key = (run["dim"], run["particles"])
+        if key not in best or run["cpu_seconds_per_step"] < best[key]["cpu_seconds_per_step"]:
+            best[key] = run
+    points = [dict(run, rounds_cpu_ns_per_particle_step=[(r["round"], r["cpu_seconds_per_step"] / r["particles"] * 1e9)
+                                                         for r in done if (r["dim"], r["particles"]) == key])
+              for key, run in best.items()]  # fmt: skip
+    ran = {(r["dim"], r.get("requested")) for r in runs if "particles" in r}
+    missing = [r for r in runs if "particles" not in r and (r["dim"], r["requested"]) not in ran]
+    return points + missing
 
 
 def plot_scaling(points: list[dict], path: Path) -> None:
@@ -506,6 +553,10 @@ def plot_scaling(points: list[dict], path: Path) -> None:
                 label=f"{dim}-D, {good[0]['neighbours_per_particle']:.0f} neighbours, CPU time")  # fmt: skip
         ax.plot(n, [p["seconds_per_step"] / p["particles"] * 1e9 for p in good], marker=marker, color=colour,
                 ls=":", alpha=0.5, mfc="none", label=f"{dim}-D wall clock")  # fmt: skip
+        every = [(p["particles"], ns) for p in good for _, ns in p.get("rounds_cpu_ns_per_particle_step", [])]
+        if len(every) > len(good):  # each round's own figure, the line takes the best
+            ax.scatter(*zip(*every), marker=marker, s=14, color=colour, alpha=0.35, lw=0,
+                       label=f"{dim}-D each round (CPU time)")  # fmt: skip
         low = min(cost)
         ax.fill_between([n[0], n[-1]], low, 1.25 * low, color=colour, alpha=0.12, lw=0)
         bx.plot(n, [p["rss_growth_bytes_per_particle"] for p in good], marker=marker, color=colour, alpha=0.5,
@@ -515,7 +566,7 @@ def plot_scaling(points: list[dict], path: Path) -> None:
         bx.plot(n, [p["field_bytes_per_particle"] for p in good], marker=marker, color=colour, ls="--", mfc="none",
                 label=f"{dim}-D Taichi fields / N")  # fmt: skip
     ax.set(xscale="log", yscale="log", xlabel="particles N", ylabel="ns per particle-step (1 thread, f64)",
-           title="rbcsph full step (band: fastest point + 25 %)")  # fmt: skip
+           title="rbcsph full step, best round (band: fastest point + 25 %)")  # fmt: skip
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)
     bx.axhline(1024, color="k", lw=0.8, ls=":", label="target 1 KB")
@@ -688,6 +739,10 @@ def main(argv=None) -> int:
     parser.add_argument("--scaling-3d", nargs="*", type=float, help="3-D scaling sizes (none: skip 3-D)")
     parser.add_argument("--scaling-chunks", type=int, default=5,
                         help="timed chunks per scaling point (2 let one load spike decide a point here)")
+    parser.add_argument("--scaling-rounds", type=int, help="interleaved rounds over all scaling sizes, best round "
+                        "per size (default 2, 1 in --quick)")
+    parser.add_argument("--compile-rounds", type=int, help="cold/warm first-step pairs per size, interleaved, best "
+                        "per size and state (default 2, 1 in --quick)")
     parser.add_argument("--budget-minutes", type=float, help="skip scaling points that would end later (default 25, "
                         "none in --quick)")  # fmt: skip
     parser.add_argument("--compile-sizes", nargs="+", help="sizes for the cold/warm first step, e.g. 2d:80000")
@@ -710,6 +765,8 @@ def main(argv=None) -> int:
     args.target = args.target or (0.25 if quick else 1.0)
     args.chunks = args.chunks or (2 if quick else 3)
     args.rounds = args.rounds or (1 if quick else 2)
+    args.scaling_rounds = args.scaling_rounds or (1 if quick else 2)
+    args.compile_rounds = args.compile_rounds or (1 if quick else 2)
     args.pysph_seconds = args.pysph_seconds or (1.0 if quick else 5.0)
     scaling_2d = args.scaling_2d or ([1e4, 4e4] if quick else [1e4, 2e4, 4e4, 8e4, 1.6e5, 3.2e5, 6.4e5, 1e6])
     # (3-D below ~20k particles has fewer than 5 cells per axis: the 3x3x3 stencil then covers much
@@ -758,13 +815,16 @@ def main(argv=None) -> int:
         print(report["table_cpu"])
         print(flush=True)
     if not args.skip_compile:
-        report["compile"] = compile_times(compile_sizes, 1.7)
+        report["compile_runs"] = compile_times(compile_sizes, 1.7, args.compile_rounds)
+        report["compile"] = best_compile_times(report["compile_runs"])
     if not args.skip_scaling:
         # Both dimensions up to their second-largest size first, the largest (optional) points last.
         two, three = [f"2d:{int(n)}" for n in sorted(scaling_2d)], [f"3d:{int(n)}" for n in sorted(scaling_3d)]
         sizes = two[:-1] + three[:-1] + two[-1:] + three[-1:]
         deadline = started + 60 * args.budget_minutes if args.budget_minutes else math.inf
-        report["scaling"] = scaling(sizes, 1.7, args.target, args.scaling_chunks, args.steps, deadline)
+        report["scaling_runs"] = scaling(sizes, 1.7, args.target, args.scaling_chunks, args.steps, deadline,
+                                         args.scaling_rounds)  # fmt: skip
+        report["scaling"] = best_scaling_points(report["scaling_runs"])
         report["scaling_summary"] = scaling_summary(report["scaling"])
         if figure:
             plot_scaling(report["scaling"], figure)
@@ -799,7 +859,16 @@ def scaling_summary(points: list[dict]) -> dict:
             slope = float(np.polyfit([p["particles"] for p in good], [p["rss_growth_bytes"] for p in good], 1)[0])
             live_slope = float(np.polyfit([p["particles"] for p in good], [p["rss_live_growth_bytes"] for p in good],
                                           1)[0])  # fmt: skip
+        # The same ratio within each round alone (the sizes that ran in it): the host's drift.
+        per_round: dict[int, list[float]] = {}
+        for p in good:
+            own = [(0, p["cpu_seconds_per_step"] / p["particles"] * 1e9)]
+            for round_, ns in p.get("rounds_cpu_ns_per_particle_step", own):
+                per_round.setdefault(round_, []).append(ns)
+        rounds = sorted(per_round)
         out[f"{dim}d"] = {
+            "rounds": len(rounds),
+            "rounds_cpu_max_over_min": ", ".join(f"{max(v) / min(v):.2f}" for v in per_round.values() if len(v) >= 2),
             "sizes": sorted(cost),
             "ns_per_particle_step": [cost[n] * 1e9 for n in sorted(cost)],
             "cpu_ns_per_particle_step": [cpu_cost[n] * 1e9 for n in sorted(cost)],
@@ -885,7 +954,8 @@ def targets(report: dict) -> list[dict]:
         full = len(s["sizes"]) >= 2 and s["sizes"][-1] >= 0.9 * top
         out.append({"target": f"time per particle-step within 25 % over {span} ({key})",
                     "measured": f"max/min = {s['cpu_max_over_min']:.2f} in CPU time ({s['max_over_min']:.2f} wall) over "
-                    f"{len(s['sizes'])} sizes, N={s['sizes'][0]}-{s['sizes'][-1]}",
+                    f"{len(s['sizes'])} sizes, N={s['sizes'][0]}-{s['sizes'][-1]}, best of {s['rounds']} rounds "
+                    f"(every round: {s['rounds_cpu_max_over_min']})",
                     "met": (s["cpu_max_over_min"] <= 1.25) if full else None})  # fmt: skip
         live, raw = s["rss_live_marginal_bytes_per_particle"], s["rss_marginal_bytes_per_particle"]
         f = lambda v: "-" if v is None else f"{v:.0f}"  # noqa: E731
@@ -898,7 +968,8 @@ def targets(report: dict) -> list[dict]:
         t, used = c["process_start_to_first_step_seconds"], c.get("process_cpu_seconds_to_first_step")
         out.append({"target": f"first step < {limit:g} s, {c['cache']} cache ({c['dim']}-D N={c['particles']})",
                     "measured": f"{t:.1f} s wall from process start ({used:.1f} CPU-s; build + first step "
-                    f"{c['build_seconds'] + c['first_step_seconds']:.1f} s)", "met": t < limit})  # fmt: skip
+                    f"{c['build_seconds'] + c['first_step_seconds']:.1f} s; fastest of "
+                    f"{', '.join(f'{r:.1f}' for r in c.get('rounds_seconds', [t]))} s)", "met": t < limit})  # fmt: skip
     return out
 
 
