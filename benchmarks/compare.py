@@ -568,7 +568,7 @@ def plot_scaling(points: list[dict], path: Path) -> None:
     ax.set(xscale="log", yscale="log", xlabel="particles N", ylabel="ns per particle-step (1 thread, f64)",
            title="rbcsph full step, best round (band: fastest point + 25 %)")  # fmt: skip
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="center left", fontsize=8)  # in the gap between the 2-D and 3-D costs
     bx.axhline(1024, color="k", lw=0.8, ls=":", label="target 1 KB")
     bx.set(xscale="log", yscale="log", xlabel="particles N", ylabel="bytes per particle",
            title="memory (RSS growth includes compiled kernels)")  # fmt: skip
