@@ -38,7 +38,7 @@ def particle_index(i):
     return i
 
 
-#: Default CellList x_subdivision (measured in docs/performance.md).
+#: Default CellList x_subdivision (measured in docs/performance_history.md).
 X_SUBDIVISION = 4
 
 #: Pairs-once passes run in stripes of cell layers along the last axis, half of

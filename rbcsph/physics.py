@@ -7,7 +7,7 @@ passes visit each pair once (``CellList.for_each_pair_once``) and apply the pair
 from both sides there, writing b's side to scratch fields: the two calls share the
 sqrt, W' and the reciprocals, and a pass costs about 0.75 of a gather pass, where
 each particle sums over its own neighbours and every pair is evaluated twice
-(docs/performance.md). Threads run stripes of cell layers that cannot write to the
+(docs/performance_history.md). Threads run stripes of cell layers that cannot write to the
 same particle (``CellList.for_each_particle_in_stripes``). The gather form stays as
 the reference (``pairs_once=False``; tests/test_pairs_once.py: equal to round-off) and
 as the default on other archs.
@@ -29,7 +29,7 @@ CONDUCTION_FORMS = ("pairwise", "two_step", "off")
 # and not interleaved, so a row then needs no scalar remainder (4-5 % off the pass).
 # The gather density scan is not padded (padding it to its 4 x 4 loop cost 5 %); the
 # pairs-once density scan is, to 4 (density pass 7.2-7.7 -> 6.7-6.8 ms at 80k; 8 and
-# 16 were slower; docs/performance.md).
+# 16 were slower; docs/performance_history.md).
 RATES_SCAN_PAD = 4
 DENSITY_ONCE_SCAN_PAD = 4
 

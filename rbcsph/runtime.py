@@ -90,7 +90,7 @@ def current_settings() -> RuntimeSettings | None:
 #: Below this many particles the particle loops run serially whatever the thread count:
 #: a parallel loop pays the thread pool's dispatch, and at 20k particles one thread was
 #: faster than two (3.65 against 3.26 M particle-steps/s), at 40k two were (4.07 against
-#: 3.31 M; docs/performance.md).
+#: 3.31 M; docs/performance_history.md).
 PARALLEL_MIN_PARTICLES = 30_000
 
 
@@ -101,7 +101,7 @@ def serial_loops(count: int | None = None) -> bool:
     dispatch even for one worker (measured: 114-138 us for 1000 elements against 14 us
     serialized), ~1 ms per step over the step's loops: 15 % of a step at 10k particles.
     Results agree with the parallel loops to round-off, not bitwise: LLVM compiles the
-    serial loops differently (docs/performance.md)."""
+    serial loops differently (docs/performance_history.md)."""
     if _current is None or _current.arch != "cpu":
         return False
     return _current.threads == 1 or (count is not None and count < PARALLEL_MIN_PARTICLES)
