@@ -67,7 +67,10 @@ def worker(args) -> None:
 
     runtimes = [importlib.import_module(f"{name}.runtime") for name in NAMES]
     settings = runtimes[0].init_taichi("cpu", args.precision, threads=args.threads)
-    runtimes[1]._current = settings  # one Taichi runtime for both versions
+    # One Taichi runtime for both versions: B's init_taichi would reset it (and A's fields). The
+    # revisions compared are old ones too, so this sets the module state every version has,
+    # rather than a public call that only newer versions would know.
+    runtimes[1]._current = settings
     solvers = [build_solver(args.dim, args.particles, args.smoothing_ratio, args.profile, package=name) for name in NAMES]
     for solver in solvers:
         solver.run(steps=3)  # compiled and warm
