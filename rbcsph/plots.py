@@ -52,6 +52,12 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
+def _time_axis(ax, t) -> None:
+    """The run's time span as the x range; a single diagnostics row has none to span."""
+    if t[-1] > t[0]:
+        ax.set_xlim(t[0], t[-1])
+
+
 def plot_nusselt(series: dict, path) -> Path:
     figure, ax = _figure()
     t = series["time"]
@@ -59,7 +65,8 @@ def plot_nusselt(series: dict, path) -> Path:
     ax.plot(t, series["nusselt_top"], color=COLOURS["top"], label="top plate (cold)")
     ax.plot(t, series["nusselt_volume"], color=COLOURS["volume"], linestyle="-.", label="volume")
     ax.axhline(1.0, color="0.5", linewidth=0.8, linestyle=":", label="conduction, Nu = 1")
-    ax.set(xlabel="time t [s]", ylabel="Nusselt number Nu [–]", title="Heat transport", xlim=(t[0], t[-1]))
+    ax.set(xlabel="time t [s]", ylabel="Nusselt number Nu [–]", title="Heat transport")
+    _time_axis(ax, t)
     ax.legend(loc="best", frameon=False)
     return _save(figure, Path(path))
 
@@ -70,8 +77,8 @@ def plot_kinetic_energy(series: dict, path, dim: int) -> Path:
     positive = energy > 0  # the fluid starts at rest: E = 0 cannot go on a log axis
     ax.semilogy(t[positive], energy[positive], color="0.15")
     unit = "J/m" if dim == 2 else "J"  # 2-D masses are per metre of depth
-    ax.set(xlabel="time t [s]", ylabel=f"kinetic energy [{unit}]", title="Kinetic energy of the fluid",
-           xlim=(t[0], t[-1]))  # fmt: skip
+    ax.set(xlabel="time t [s]", ylabel=f"kinetic energy [{unit}]", title="Kinetic energy of the fluid")
+    _time_axis(ax, t)
     return _save(figure, Path(path))
 
 

@@ -1,6 +1,7 @@
 """Off-screen frames, movies and run plots from a short run of a small cell."""
 
 import tomllib
+import warnings
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -11,7 +12,7 @@ import pytest
 from rbcsph import render
 from rbcsph.case import case_from_dict
 from rbcsph.output import ParticleWriter, read_frames
-from rbcsph.plots import plot_run
+from rbcsph.plots import plot_kinetic_energy, plot_nusselt, plot_run
 from rbcsph.movies import render_run, write_movie
 from rbcsph.render import RenderError, check_rendering, render_frame
 from rbcsph.simulation import Simulation
@@ -160,6 +161,16 @@ def test_plot_run(run):
     for path in paths:
         image = iio.imread(path)
         assert image.shape[0] > 500 and image.std() > 10
+
+
+def test_plots_of_a_single_diagnostics_row(tmp_path):
+    # A run stopped after its first row has no time span; matplotlib warned of a singular x range.
+    one = {name: np.array([value]) for name, value in (("time", 0.0), ("nusselt_bottom", 1.0), ("nusselt_top", 1.0),
+                                                       ("nusselt_volume", 1.0), ("kinetic_energy", 1e-9))}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for path in (plot_nusselt(one, tmp_path / "nu.png"), plot_kinetic_energy(one, tmp_path / "ke.png", 2)):
+            assert iio.imread(path).shape[0] > 500
 
 
 def test_side_walls_and_3d_frames(rendering, run):
