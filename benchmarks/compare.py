@@ -456,17 +456,20 @@ def compile_times(sizes: list[str], ratio: float, rounds: int = 1) -> list[dict]
     return out
 
 
+def best_of_rounds(runs: list[dict], key, cost) -> list[tuple[dict, list[dict]]]:
+    """Group ``runs`` by ``key(run)``: per group, the run of least ``cost(run)`` (the first of
+    equals) and the whole group, in the order the runs came (round order)."""
+    groups: dict = {}
+    for run in runs:
+        groups.setdefault(key(run), []).append(run)
+    return [(min(group, key=cost), group) for group in groups.values()]
+
+
 def best_compile_times(runs: list[dict]) -> list[dict]:
     """The fastest process of each (size, cache state) over the rounds, with every round's time."""
-    best: dict[tuple, dict] = {}
-    for run in runs:
-        key = (run["dim"], run["particles"], run["cache"])
-        seconds = run["process_start_to_first_step_seconds"]
-        if key not in best or seconds < best[key]["process_start_to_first_step_seconds"]:
-            best[key] = run
-    return [dict(run, rounds_seconds=[r["process_start_to_first_step_seconds"] for r in runs
-                                      if (r["dim"], r["particles"], r["cache"]) == key])
-            for key, run in best.items()]  # fmt: skip
+    seconds = lambda r: r["process_start_to_first_step_seconds"]  # noqa: E731
+    return [dict(best, rounds_seconds=[seconds(r) for r in group])
+            for best, group in best_of_rounds(runs, lambda r: (r["dim"], r["particles"], r["cache"]), seconds)]
 
 
 def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: int | None = None,
@@ -477,8 +480,8 @@ def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: i
     last point of the same dimension (its set-up as is, its stepping scaled by N, +20 %), later from
     its own first round. Returns every process's result, each with its ``round``."""
     out = []
-    last: dict[int, list[tuple[int, float, float]]] = {}
-    own: dict[str, float] = {}
+    last: dict[int, tuple[int, float, float]] = {}  # per dimension: N, wall and set-up of its last point
+    own: dict[str, float] = {}  # per size: the wall time of its first round
     for round_ in range(rounds):
         for size in sizes:
             dim, count = parse_size(size)
@@ -486,7 +489,7 @@ def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: i
             if size in own:
                 predicted = 1.2 * own[size]
             elif dim in last:
-                n_last, wall_last, build_last = last[dim][-1]
+                n_last, wall_last, build_last = last[dim]
                 predicted = 1.2 * (build_last + max(wall_last - build_last, 0.0) * max(1.0, count / n_last))
             if predicted is not None and time.time() + predicted > deadline:
                 print(f"round {round_}: scaling {size}: skipped, predicted {predicted:.0f} s would pass the time "
@@ -502,10 +505,9 @@ def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: i
                 print(f"round {round_}: scaling {size}: failed: {str(error)[-500:]}", flush=True)
                 out.append({"dim": dim, "requested": count, "round": round_, "error": str(error)[-2000:]})
                 continue
-            result.update(round=round_, subprocess_wall_seconds=wall)
-            own[size] = wall
-            set_up = result["build_seconds"] + result["first_step_seconds"]
-            last.setdefault(dim, []).append((result["particles"], wall, set_up))
+            result.update(round=round_, requested=count, subprocess_wall_seconds=wall)
+            own.setdefault(size, wall)
+            last[dim] = (result["particles"], wall, result["build_seconds"] + result["first_step_seconds"])
             out.append(result)
             print(f"round {round_}: scaling {dim}-D N={result['particles']:>8d}: "
                   f"{result['cpu_seconds_per_step'] / result['particles'] * 1e9:7.1f}"
@@ -520,20 +522,18 @@ def scaling(sizes: list[str], ratio: float, target: float, chunks: int, steps: i
 
 def best_scaling_points(runs: list[dict]) -> list[dict]:
     """Per size, the round with the least CPU time per step, with every round's figure
-    (``rounds_cpu_ns_per_particle_step``: pairs of round and ns); sizes that never ran keep their
-    skip or error entry."""
+    (``rounds_cpu_ns_per_particle_step``: pairs of round and ns); a size that ran in no round
+    keeps its first skip or error entry."""
     done = [r for r in runs if "particles" in r]
-    best: dict[tuple, dict] = {}
-    for run in done:
-        key = (run["dim"], run["particles"])
-        if key not in best or run["cpu_seconds_per_step"] < best[key]["cpu_seconds_per_step"]:
-            best[key] = run
-    points = [dict(run, rounds_cpu_ns_per_particle_step=[(r["round"], r["cpu_seconds_per_step"] / r["particles"] * 1e9)
-                                                         for r in done if (r["dim"], r["particles"]) == key])
-              for key, run in best.items()]  # fmt: skip
-    ran = {(r["dim"], r.get("requested")) for r in runs if "particles" in r}
-    missing = [r for r in runs if "particles" not in r and (r["dim"], r["requested"]) not in ran]
-    return points + missing
+    ns = lambda r: r["cpu_seconds_per_step"] / r["particles"] * 1e9  # noqa: E731
+    points = [dict(best, rounds_cpu_ns_per_particle_step=[(r["round"], ns(r)) for r in group])
+              for best, group in best_of_rounds(done, lambda r: (r["dim"], r["particles"]), ns)]
+    ran = {(r["dim"], r["requested"]) for r in done}
+    missing: dict[tuple, dict] = {}
+    for run in runs:
+        if "particles" not in run and (run["dim"], run["requested"]) not in ran:
+            missing.setdefault((run["dim"], run["requested"]), run)
+    return points + list(missing.values())
 
 
 def plot_scaling(points: list[dict], path: Path) -> None:
@@ -865,9 +865,8 @@ def scaling_summary(points: list[dict]) -> dict:
             own = [(0, p["cpu_seconds_per_step"] / p["particles"] * 1e9)]
             for round_, ns in p.get("rounds_cpu_ns_per_particle_step", own):
                 per_round.setdefault(round_, []).append(ns)
-        rounds = sorted(per_round)
         out[f"{dim}d"] = {
-            "rounds": len(rounds),
+            "rounds": len(per_round),
             "rounds_cpu_max_over_min": ", ".join(f"{max(v) / min(v):.2f}" for v in per_round.values() if len(v) >= 2),
             "sizes": sorted(cost),
             "ns_per_particle_step": [cost[n] * 1e9 for n in sorted(cost)],
