@@ -113,7 +113,7 @@ class Cell(_Section):
 class Resolution(_Section):
     particles_per_height: int = _f(..., "Fluid particles across the height, H / dr.", ge=8, le=2000)
     smoothing_ratio: float | None = _f(
-        None, "Smoothing length over spacing, h / dr; default 2.2 in 2-D, 1.7 in 3-D (see rbcsph.geometry).",
+        None, "Smoothing length over spacing, h / dr; default 2.2 in 2-D, 2.0 in 3-D (see rbcsph.geometry).",
         ge=1.0, le=3.0)
     lattice: Literal["auto", "hexagonal", "square", "bcc", "cubic"] = _f(
         "auto", "Initial lattice; auto = hexagonal (2-D) or bcc (3-D).")

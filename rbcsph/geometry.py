@@ -25,8 +25,10 @@ every L/dr from 16 to 32; at L/dr = 24 it is 2.2 % low at 2.0, 1.2 % at 2.2 and
 0.8 % at 2.4, and the velocity noise left over a smooth fit falls from 6.6 % to
 4.7 % of the rms speed. Without the repulsive core (docs/method.md §4) a particle
 got through a plate at 2.4. Hence the 2-D default 2.2 (stable
-hexagonal lattice, ~57 neighbours); 3-D keeps 1.7 (bcc is not stable at 2.0, and
-(2.2/1.7)^3 = 2.2x the neighbours), where the convection accuracy is not validated.
+hexagonal lattice, ~57 neighbours). In 3-D the periodic roll cell at Ra = 5000
+(docs/validation.md §7) gives Nu 2.6 % low at h/dr 1.7 and 0.6 % low at 2.0,
+so the 3-D default is 2.0 (~270 neighbours); the shipped cases have no
+background pressure, under which bcc at 2.0 would drift off its lattice.
 """
 
 
@@ -38,7 +40,7 @@ import numpy as np
 
 LATTICES = {2: ("hexagonal", "square"), 3: ("bcc", "cubic")}
 #: Default h / dr per dimension: see the module docstring.
-DEFAULT_SMOOTHING_RATIOS = {2: 2.2, 3: 1.7}
+DEFAULT_SMOOTHING_RATIOS = {2: 2.2, 3: 2.0}
 
 
 def default_smoothing_ratio(dim: int) -> float:

@@ -1,7 +1,7 @@
 """Effective viscosity and conductivity from decaying waves in a periodic box
 (physics.md §3): a shear wave v_y = U sin(k x) must decay at nu k^2 and a
 temperature wave T = T0 + dT sin(k x) at kappa k^2, within 3 %, in 2-D
-(hexagonal lattice) and 3-D (bcc lattice) at the default h/dr (2.2 in 2-D, 1.7 in 3-D).
+(hexagonal lattice) and 3-D (bcc lattice) at the default h/dr (2.2 in 2-D, 2.0 in 3-D).
 
 Both are measured twice: as the instantaneous rate of the operators (the
 Rayleigh quotient of dv/dt and dT/dt on the mode) and as the exponential decay
@@ -21,7 +21,7 @@ KINEMATIC_VISCOSITY = 0.1  # m^2/s, with dr = 1 m
 DIFFUSIVITY = 0.1
 VELOCITY_AMPLITUDE = 1e-5
 TEMPERATURE_AMPLITUDE = 1e-3
-BOXES = {2: ("hexagonal", (64, 32)), 3: ("bcc", (20, 9, 9))}
+BOXES = {2: ("hexagonal", (64, 32)), 3: ("bcc", (20, 10, 10))}  # 3-D: y, z over three supports
 
 
 def make_wave_box(dim, lattice, cells, smoothing_ratio=None):

@@ -4,7 +4,7 @@ cases/rbc3d_rolls.toml (periodic 2.0158 L x 1 L, Ra 5000, seeded rolls) must giv
 Nu of the 2-D two-roll state of the same cell, 2.1103 (validation/reference);
 cases/rbc3d_cube.toml (a cube with adiabatic side walls, Ra 1e4, from noise) is
 compared with the cube's onset Ra_c = 3389 (J. Phys. Soc. Jpn. 72, 197 (2003)) through
-its Nu. Both at the 3-D defaults (bcc, L/dr 12, h/dr 1.7), Nu averaged over the case's
+its Nu. Both at the 3-D defaults (bcc, L/dr 12, h/dr 2.0), Nu averaged over the case's
 own window (the last quarter of 56 t_ff); the cube's onset from the growth rates of the
 kinetic energy at 0.9 and 1.1 Ra_c (as validation/box_onset.py). Reports the cost per
 particle-step.
@@ -22,8 +22,6 @@ import numpy as np
 from box_onset import fitted_rate
 
 CASES = {"rolls": (common.CASES / "rbc3d_rolls.toml", 2.1103), "cube": (common.CASES / "rbc3d_cube.toml", None)}
-#: The rolls again at h/dr 2.0 instead of the 3-D default 1.7 (docs/validation.md §7).
-SMOOTHING_SCAN = {"rolls_h2.0": ("rolls", 2.0)}
 #: The cube's onset with insulating side walls (J. Phys. Soc. Jpn. 72, 197 (2003)): one global roll.
 CUBE_CRITICAL = 3389.0
 ONSET_FACTORS = (0.9, 1.1)
@@ -43,15 +41,12 @@ def main(argv=None):
     args = common.parser(__doc__.splitlines()[0]).parse_args(argv)
     runs = {name: common.CaseRun(name, case, {"render.every": 0}, args.runs / "three_d" / name)
             for name, (case, _) in CASES.items()}  # fmt: skip
-    for name, (base, ratio) in SMOOTHING_SCAN.items():
-        runs[name] = common.CaseRun(name, CASES[base][0], {"render.every": 0, "resolution.smoothing_ratio": ratio},
-                                    args.runs / "three_d" / name)  # fmt: skip
     started = time.perf_counter()
     common.execute_all(list(runs.values()), args.workers)
     rows = {}
     for name, run in runs.items():
         summary = run.summary() or {}
-        row = {"status": summary.get("status"), "reference": CASES[SMOOTHING_SCAN.get(name, (name,))[0]][1]}
+        row = {"status": summary.get("status"), "reference": CASES[name][1]}
         if row["status"] == "completed":
             for key in ("nusselt_bottom_mean", "nusselt_top_mean", "nusselt_volume_mean", "reynolds_mean", "particles",
                         "fluid_particles", "steps", "wall_seconds", "escaped_max", "min_pair_distance_over_dr", "mach_max"):
