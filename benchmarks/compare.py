@@ -266,7 +266,7 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
 def worker_rbcsph(args) -> None:
     sys.path.insert(0, str(HERE))
     t_import = time.perf_counter()
-    from rbcsph.runtime import init_taichi
+    from rbcsph.config.runtime import init_taichi
 
     init_taichi("cpu", "f64", threads=args.threads)
     t_init = time.perf_counter()
@@ -404,7 +404,7 @@ def worker_first_step(args) -> None:
     sys.path.insert(0, str(HERE))
     import taichi as ti
 
-    from rbcsph.runtime import init_taichi
+    from rbcsph.config.runtime import init_taichi
     from throughput import build_solver
 
     t_import = time.perf_counter()

@@ -135,7 +135,7 @@ def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: floa
 
 
 def worker(args) -> None:
-    from rbcsph.runtime import init_taichi
+    from rbcsph.config.runtime import init_taichi
 
     init_taichi("cpu", args.precision, threads=args.threads)
     results = [measure(*parse_size(size), args.steps, args.chunks, args.smoothing_ratio, args.profile) for size in args.sizes]

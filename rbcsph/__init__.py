@@ -1,7 +1,7 @@
 """rbcsph: Rayleigh-Benard convection by entropic Smoothed Particle Hydrodynamics.
 
 Importing this package has no side effects: Taichi is not initialised and no
-field is allocated. Call :func:`rbcsph.runtime.init_taichi` (the CLI does) and
+field is allocated. Call :func:`rbcsph.config.runtime.init_taichi` (the CLI does) and
 then build a :class:`Solver` or a :class:`Simulation`.
 """
 
@@ -11,12 +11,12 @@ __version__ = "0.1.0"
 
 # Public names resolved lazily so that `import rbcsph` stays cheap.
 _LAZY = {
-    "init_taichi": "rbcsph.runtime",
-    "Solver": "rbcsph.solver",
-    "SolverSettings": "rbcsph.solver",
-    "Simulation": "rbcsph.simulation",
-    "load_case": "rbcsph.case",
-    "CaseError": "rbcsph.case",
+    "init_taichi": "rbcsph.config.runtime",
+    "Solver": "rbcsph.sph.solver",
+    "SolverSettings": "rbcsph.sph.solver",
+    "Simulation": "rbcsph.run.simulation",
+    "load_case": "rbcsph.config.case",
+    "CaseError": "rbcsph.config.case",
 }
 
 __all__ = ["__version__", *_LAZY]

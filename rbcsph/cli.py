@@ -28,10 +28,10 @@ import threading
 import time
 from pathlib import Path
 
-from . import __version__
-from .case import CaseError, load_case
+from rbcsph import __version__
+from rbcsph.config.case import CaseError, load_case
 
-# rbcsph.fluids imports Taichi (whose banner goes to stdout): it is imported
+# rbcsph.fluids.model imports Taichi (whose banner goes to stdout): it is imported
 # only once a case loaded, and its FluidError is looked up in _fluid_error.
 
 log = logging.getLogger("rbcsph")
@@ -45,7 +45,7 @@ class UserError(Exception):
 
 
 def _fluid_error(exc: BaseException) -> bool:
-    fluids = sys.modules.get("rbcsph.fluids")  # not imported: exc cannot be one
+    fluids = sys.modules.get("rbcsph.fluids.model")  # not imported: exc cannot be one
     return fluids is not None and isinstance(exc, fluids.FluidError)
 
 
@@ -132,7 +132,7 @@ def _init_taichi(args) -> None:
     every kernel call in a print-buffer flush (taichi/lang/shell.py).
     """
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
-    from .runtime import init_taichi
+    from rbcsph.config.runtime import init_taichi
 
     with contextlib.redirect_stdout(sys.stderr):
         init_taichi(args.arch, args.precision, args.threads)
@@ -231,7 +231,7 @@ def _plot(out_dir) -> None:
     """The end-of-run plots (Nu, kinetic energy, temperature profile); a plotting
     problem is reported, never turned into a failed run."""
     try:
-        from .plots import plot_run
+        from rbcsph.output.plots import plot_run
 
         for path in plot_run(out_dir):
             log.info("wrote %s", path)
@@ -242,8 +242,8 @@ def _plot(out_dir) -> None:
 def _attach_writers(sim) -> None:
     """Particle frames (VTU/PVD) at every output, which ``render`` reads back."""
     try:
-        from .output import ParticleWriter
-    except ImportError as exc:  # rbcsph.output or meshio missing: diagnostics only
+        from rbcsph.output.vtu import ParticleWriter
+    except ImportError as exc:  # rbcsph.output.vtu or meshio missing: diagnostics only
         log.warning("no particle frames: %s", exc)
         return
     writers = getattr(sim, "writers", None)
@@ -251,14 +251,14 @@ def _attach_writers(sim) -> None:
         writers.append(ParticleWriter(sim.output, sim.case.output.write_walls))
         render = sim.case.render
         if render.every > 0:  # frames drawn during the run (render.every outputs apart)
-            from .movies import LiveRenderer
+            from rbcsph.output.movies import LiveRenderer
 
             writers.append(LiveRenderer(render.every, render.fields, render.size))
 
 
 # -- commands -------------------------------------------------------------------------------
 def _run(args, resume: bool) -> int:
-    from .io import CHECKPOINT
+    from rbcsph.output.files import CHECKPOINT
 
     overrides = _overrides(args)
     if resume:
@@ -267,14 +267,14 @@ def _run(args, resume: bool) -> int:
             raise UserError(f"{directory}: no {CHECKPOINT} to resume from")
         load_case(directory / "case.resolved.toml", overrides)  # bad overrides fail before Taichi starts
         _init_taichi(args)
-        from .simulation import Simulation
+        from rbcsph.run.simulation import Simulation
 
         sim = Simulation.resume(directory, overrides)
         print(f"resuming {directory} at step {sim.solver.step_count}, t = {sim.solver.time:.6g} s")
     else:
         case = load_case(args.case, overrides)
         _init_taichi(args)
-        from .simulation import Simulation
+        from rbcsph.run.simulation import Simulation
 
         sim = Simulation(case, output=args.out)
     _attach_writers(sim)
@@ -329,7 +329,7 @@ def _run(args, resume: bool) -> int:
 def _info(args) -> int:
     case = load_case(args.case, args.set)
     _init_taichi(args)
-    from .simulation import Simulation
+    from rbcsph.run.simulation import Simulation
 
     info = Simulation(case, write=False).info()
     if args.json:
@@ -365,7 +365,7 @@ def _info(args) -> int:
 
 
 def _fit_eos(args) -> int:
-    from . import fit_eos
+    from rbcsph.fluids.model import fit_eos
 
     try:
         result = fit_eos.fit_eos(args.fluid, args.temperature, args.pressure, args.order, args.samples,
@@ -396,11 +396,11 @@ def _delegate(args, module: str, function: str, **kwargs) -> int:
         raise UserError(f"{out_dir}: no such output folder")
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # stdout: the written paths only
     try:
-        target = getattr(importlib.import_module(f"rbcsph.{module}"), function)
+        target = getattr(importlib.import_module(f"rbcsph.output.{module}"), function)
     except (ModuleNotFoundError, AttributeError) as exc:  # not written yet, or a dependency missing
-        ours = not isinstance(exc, ModuleNotFoundError) or exc.name == f"rbcsph.{module}"
+        ours = not isinstance(exc, ModuleNotFoundError) or exc.name == f"rbcsph.output.{module}"
         what = "is not available yet" if ours else f"needs the {exc.name!r} package"
-        print(f"rbcsph: error: '{args.command}' {what} (rbcsph.{module}.{function})", file=sys.stderr)
+        print(f"rbcsph: error: '{args.command}' {what} (rbcsph.output.{module}.{function})", file=sys.stderr)
         return 1
     try:
         paths = target(out_dir, **kwargs)

@@ -6,7 +6,7 @@ a new template instance; tests therefore build few solvers and share them.
 
 import pytest
 
-from rbcsph.runtime import init_taichi
+from rbcsph.config.runtime import init_taichi
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -8,7 +8,7 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rbcsph.case import Case, CaseError, case_from_dict, load_case, write_resolved
+from rbcsph.config.case import Case, CaseError, case_from_dict, load_case, write_resolved
 
 MINIMAL = {
     "dim": 2,
@@ -57,7 +57,7 @@ def test_defaults_resolved(tmp_path):
     assert case.cell.height == 1.0 and case.cell.depth_ratio is None
     assert case.resolution.smoothing_ratio == 2.2 and case.resolution.lattice == "auto"
     assert case.numerics.sound_speed is None and case.numerics.sound_speed_factor is None
-    assert case.numerics.background_pressure_factor is None  # chosen by rbcsph.fluids
+    assert case.numerics.background_pressure_factor is None  # chosen by rbcsph.fluids.model
     assert case.output.interval == pytest.approx(50.0 / 20)
     assert case.fluid.gravity == 9.81 and case.fluid.pressure == 1e5
     assert case.fluid.reference_temperature is None

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rbcsph.case import case_from_dict
-from rbcsph.diagnostics import profile
-from rbcsph.simulation import Simulation
+from rbcsph.config.case import case_from_dict
+from rbcsph.run.diagnostics import profile
+from rbcsph.run.simulation import Simulation
 
 CASES = Path(__file__).parents[1] / "cases"
 

@@ -7,10 +7,10 @@ the one-step pairwise form damps it fast. This is why "pairwise" is the default.
 import numpy as np
 import pytest
 
-from rbcsph.boxes import periodic_box
-from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.physics import PhysicsOptions
-from rbcsph.transport import ConstantTransport
+from rbcsph.setup.boxes import periodic_box
+from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.fluids.transport import ConstantTransport
 
 DIFFUSIVITY = 0.1  # m^2/s with dr = 1 m, rho = c_p = 1
 AMPLITUDE = 1e-3

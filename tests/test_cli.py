@@ -27,7 +27,7 @@ def no_taichi(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("init_taichi called")
 
-    monkeypatch.setattr("rbcsph.runtime.init_taichi", refuse)
+    monkeypatch.setattr("rbcsph.config.runtime.init_taichi", refuse)
 
 
 @pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
@@ -109,7 +109,7 @@ def test_info(capsys, monkeypatch):
         def info(self):
             return dict(info)
 
-    monkeypatch.setattr("rbcsph.simulation.Simulation", Stub)
+    monkeypatch.setattr("rbcsph.run.simulation.Simulation", Stub)
     assert main(["info", str(QUICKSTART), "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["rayleigh"] is None and again["free_fall_time"] is None
@@ -122,15 +122,15 @@ def test_info(capsys, monkeypatch):
 
 def test_render_and_plot_delegate(tmp_path, capsys, monkeypatch):
     calls = []
-    render = types.ModuleType("rbcsph.movies")
+    render = types.ModuleType("rbcsph.output.movies")
     render.render_run = lambda out_dir, **kwargs: calls.append((out_dir, kwargs)) or [out_dir / "movie.mp4"]
-    monkeypatch.setitem(sys.modules, "rbcsph.movies", render)
+    monkeypatch.setitem(sys.modules, "rbcsph.output.movies", render)
     assert main(["render", str(tmp_path), "--field", "velocity", "--every", "2", "--size", "640x360",
                  "--movie", "m.mp4"]) == 0
     assert calls == [(tmp_path, {"fields": ("velocity",), "every": 2, "size": (640, 360), "movie": "m.mp4"})]
     assert capsys.readouterr().out.strip() == str(tmp_path / "movie.mp4")
 
-    monkeypatch.setitem(sys.modules, "rbcsph.plots", None)  # not written yet
+    monkeypatch.setitem(sys.modules, "rbcsph.output.plots", None)  # not written yet
     assert main(["plot", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("rbcsph: error: 'plot' is not available") and len(err.splitlines()) == 1
@@ -166,7 +166,7 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
         def summary(self):
             return {"status": self.status}
 
-    monkeypatch.setattr("rbcsph.simulation.Simulation", Failing)
+    monkeypatch.setattr("rbcsph.run.simulation.Simulation", Failing)
     assert main([str(QUICKSTART), "--out", str(tmp_path / "run"), "--no-progress"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "warning: coarse"

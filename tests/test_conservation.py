@@ -11,11 +11,11 @@
 import numpy as np
 import pytest
 
-from rbcsph.boxes import box_length, periodic_box
-from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.integrator import TimeStepLimits
-from rbcsph.physics import PhysicsOptions
-from rbcsph.transport import ConstantTransport, TabulatedTransport
+from rbcsph.setup.boxes import box_length, periodic_box
+from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.sph.integrator import TimeStepLimits
+from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
 CELLS = (32, 16)  # hexagonal lattice cells: 1024 particles, dr = 1 m
 LENGTH = box_length("hexagonal", CELLS, 1.0)

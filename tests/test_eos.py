@@ -10,9 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from rbcsph.eos import (EOS_REGISTRY, IsobaricEOS, LinearLaw, PolynomialFit, QuadraticFit,
+from rbcsph.fluids.eos import (EOS_REGISTRY, IsobaricEOS, LinearLaw, PolynomialFit, QuadraticFit,
                         StiffenedGas, TableLaw, make_eos)
-from rbcsph.eos.polynomial import THESIS_HELIUM
+from rbcsph.fluids.eos.polynomial import THESIS_HELIUM
 
 HELIUM_GAS_CONSTANT = 2077.1  # J/(kg K)
 HELIUM_CP = 5193.0  # J/(kg K), ideal monatomic gas

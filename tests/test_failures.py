@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from rbcsph.cli import main
-from rbcsph.io import load_checkpoint, read_diagnostics_rows
-from rbcsph.output import read_frames
+from rbcsph.output.files import load_checkpoint, read_diagnostics_rows
+from rbcsph.output.vtu import read_frames
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICKSTART = str(ROOT / "cases" / "quickstart.toml")
@@ -113,9 +113,9 @@ def test_each_unphysical_state_is_named():
     """check_state names NaN, density, temperature, escape and Mach failures."""
     import pytest
 
-    from rbcsph.case import load_case
-    from rbcsph.health import RunFailure, check_state
-    from rbcsph.simulation import Simulation
+    from rbcsph.config.case import load_case
+    from rbcsph.run.health import RunFailure, check_state
+    from rbcsph.run.simulation import Simulation
 
     case = load_case(QUICKSTART, ["resolution.particles_per_height=12", "initial.settle_time=0.0"])
     sim = Simulation(case, write=False)
@@ -172,9 +172,9 @@ def test_an_escape_between_outputs_is_caught_at_the_next_diagnostics_row(tmp_pat
     """A particle moved into the bottom plate after the first diagnostics row (step 20),
     with no output time in the run, ends it at the next row (step 40) as a failure; with
     run.on_escape = "warn" the run completes and its summary says when it happened."""
-    from rbcsph.case import load_case
-    from rbcsph.health import RunFailure
-    from rbcsph.simulation import Simulation
+    from rbcsph.config.case import load_case
+    from rbcsph.run.health import RunFailure
+    from rbcsph.run.simulation import Simulation
 
     def push_into_plate(simulation):
         def progress(row):

@@ -12,12 +12,12 @@ import tomli_w
 import tomllib
 from CoolProp.CoolProp import PropsSI
 
-from rbcsph import fit_eos
-from rbcsph.case import load_case
+from rbcsph.fluids.model import fit_eos
+from rbcsph.config.case import load_case
 from rbcsph.cli import main
-from rbcsph.eos import PolynomialFit
-from rbcsph.eos.polynomial import THESIS_HELIUM
-from rbcsph.fluids import FluidError, build_fluid
+from rbcsph.fluids.eos import PolynomialFit
+from rbcsph.fluids.eos.polynomial import THESIS_HELIUM
+from rbcsph.fluids.model import FluidError, build_fluid
 
 _fits = {}
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rbcsph.case import load_case
-from rbcsph.health import check_state
-from rbcsph.particles import FLUID
-from rbcsph.simulation import CLUMPING_LIMIT, Simulation, clumping_warning
+from rbcsph.config.case import load_case
+from rbcsph.run.health import check_state
+from rbcsph.sph.particles import FLUID
+from rbcsph.run.simulation import CLUMPING_LIMIT, Simulation, clumping_warning
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "helium_5K.toml"
 

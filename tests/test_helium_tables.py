@@ -1,4 +1,4 @@
-"""CoolProp helium tables (rbcsph.helium) and the helium fluid (physics.md §4.3).
+"""CoolProp helium tables (rbcsph.fluids.helium) and the helium fluid (physics.md §4.3).
 
 References are direct CoolProp calls (PropsSI), independent of the AbstractState path
 the tables are built with. Off-node temperatures: mid-cell points of the temperature
@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from CoolProp.CoolProp import PropsSI
 
-from rbcsph import helium
-from rbcsph.case import case_from_dict
-from rbcsph.eos import IsobaricEOS, TableLaw
-from rbcsph.fluids import FluidError, build_fluid, sound_speed_factor
-from rbcsph.transport import ConstantTransport, TabulatedTransport
+from rbcsph.fluids.model import helium
+from rbcsph.config.case import case_from_dict
+from rbcsph.fluids.eos import IsobaricEOS, TableLaw
+from rbcsph.fluids.model import FluidError, build_fluid, sound_speed_factor
+from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
 P0 = 1e5  # Pa
 T_RANGE = (4.5, 6.0)  # K, gas: T_sat(1e5 Pa) = 4.21 K
@@ -25,7 +25,7 @@ OTHER = (2e5, (5.1, 6.5))  # gas just above T_sat(2e5 Pa) = 5.02 K, T_c = 5.195 
 COOLPROP_KEYS = {"density": "D", "heat_capacity_p": "C", "entropy": "S", "enthalpy": "H", "viscosity": "V",
                  "conductivity": "L", "expansion": "ISOBARIC_EXPANSION_COEFFICIENT", "sound_speed": "A"}
 SOLVER_KEYS = ("density", "heat_capacity_p", "entropy", "enthalpy", "viscosity", "conductivity")
-AGREEMENT = 1e-6  # relative, the promise of rbcsph.helium
+AGREEMENT = 1e-6  # relative, the promise of rbcsph.fluids.helium
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -159,7 +159,7 @@ def test_cache_hit_is_identical_and_damage_is_rebuilt(tmp_path, monkeypatch, cap
     good = path.read_bytes()
     for damage in (b"not a zip file", good[: len(good) // 2]):
         path.write_bytes(damage)
-        with caplog.at_level(logging.WARNING, logger="rbcsph.helium"):
+        with caplog.at_level(logging.WARNING, logger="rbcsph.fluids.helium"):
             rebuilt = helium.isobar_tables(P0, t_range, directory=tmp_path)
         assert "rebuilding the damaged property cache" in caplog.text
         caplog.clear()
@@ -288,8 +288,8 @@ def test_helium_fluid_errors_name_the_key():
 
 def test_tabulated_transport_reaches_the_solver():
     """Per-particle mu, lambda in the solver are CoolProp's at each particle's T (walls too)."""
-    from rbcsph.particles import FLUID
-    from rbcsph.simulation import Simulation
+    from rbcsph.sph.particles import FLUID
+    from rbcsph.run.simulation import Simulation
 
     case = case_from_dict({**HELIUM_CASE, "cell": {"height": 0.01, "aspect_ratio": 1.0, "sides": "periodic"},
                            "initial": {"settle_time": 0.0}})

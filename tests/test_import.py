@@ -20,7 +20,7 @@ def test_import_initialises_nothing():
         """
         import json
         import taichi.lang.impl as impl
-        import rbcsph, rbcsph.solver, rbcsph.physics, rbcsph.neighbours, rbcsph.eos, rbcsph.case
+        import rbcsph, rbcsph.sph.solver, rbcsph.physics.passes, rbcsph.sph.cell_list, rbcsph.fluids.eos, rbcsph.config.case
         print(json.dumps({"program": impl.get_runtime().prog is not None, "version": rbcsph.__version__}))
         """
     )
@@ -32,12 +32,12 @@ def test_single_precision_box_runs():
         """
         import json
         import numpy as np
-        from rbcsph.runtime import init_taichi
+        from rbcsph.config.runtime import init_taichi
         init_taichi("cpu", "f32")
-        from rbcsph.boxes import periodic_box
-        from rbcsph.eos import IsobaricEOS, LinearLaw
-        from rbcsph.physics import PhysicsOptions
-        from rbcsph.transport import ConstantTransport
+        from rbcsph.setup.boxes import periodic_box
+        from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+        from rbcsph.physics.passes import PhysicsOptions
+        from rbcsph.fluids.transport import ConstantTransport
         eos = IsobaricEOS(LinearLaw(density=1.0, expansion=0.01, heat_capacity=1.0, reference_temperature=1.0),
                           pressure=1.0, sound_speed=1.0)
         solver = periodic_box(eos, ConstantTransport(0.02, 0.02), (16, 8), 1.0,

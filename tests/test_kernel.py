@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from rbcsph.kernel import NORMALISATION, WendlandC2
+from rbcsph.sph.kernel import NORMALISATION, WendlandC2
 
 SPHERE_AREA = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}  # surface of the unit sphere in d dims
 

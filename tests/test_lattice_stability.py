@@ -1,4 +1,4 @@
-"""Stability of the starting lattice under a background pressure (rbcsph.geometry).
+"""Stability of the starting lattice under a background pressure (rbcsph.setup.lattice).
 
 With P = 0.25 rho c^2, a hexagonal lattice at h/dr = 1.5 is an unstable
 equilibrium (alternate rows start to slide: noise grows ~700x in 120 dr/c),
@@ -9,11 +9,11 @@ test guards the default against a change that would bring the instability back.
 import numpy as np
 import pytest
 
-from rbcsph.boxes import periodic_box
-from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.geometry import default_smoothing_ratio
-from rbcsph.physics import PhysicsOptions
-from rbcsph.transport import ConstantTransport
+from rbcsph.setup.boxes import periodic_box
+from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.setup.lattice import default_smoothing_ratio
+from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.fluids.transport import ConstantTransport
 
 
 def noise_growth(smoothing_ratio, background=0.25, duration=120.0):

@@ -4,10 +4,10 @@ without periodic wrap, particles exactly on cell faces)."""
 import numpy as np
 import pytest
 
-import rbcsph.runtime
-from rbcsph.geometry import jitter, periodic_lattice
-from rbcsph.neighbours import X_SUBDIVISION, CellList
-from rbcsph.particles import ParticleSet, storage_length
+import rbcsph.config.runtime
+from rbcsph.setup.lattice import jitter, periodic_lattice
+from rbcsph.sph.cell_list import X_SUBDIVISION, CellList
+from rbcsph.sph.particles import ParticleSet, storage_length
 
 COUNT = 600
 SUPPORT = 0.29  # not a multiple of any lattice spacing used below
@@ -62,7 +62,7 @@ CONFIGURATIONS = [
 def parallel_loops(monkeypatch):
     """Parallel loops (and pairs-once stripes) although these sets are small (see
     runtime.PARALLEL_MIN_PARTICLES): the test session's runtime has several threads."""
-    monkeypatch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 0)
+    monkeypatch.setattr(rbcsph.config.runtime, "PARALLEL_MIN_PARTICLES", 0)
 
 
 @pytest.mark.parametrize("x_subdivision", [1, X_SUBDIVISION])
@@ -160,7 +160,7 @@ def test_non_finite_positions_are_binned_not_fatal():
 def test_walls_carry_their_state_through_the_reordering():
     """Density, pressure, temperature, viscosity and conductivity are moved for wall
     particles (fixed values) and not for fluid ones (the density pass recomputes them)."""
-    from rbcsph.particles import FLUID, ISOTHERMAL_WALL
+    from rbcsph.sph.particles import FLUID, ISOTHERMAL_WALL
 
     particles = ParticleSet(2, COUNT)
     cells = CellList(2, (0.0, 0.0), (1.0, 1.0), (True, True), SUPPORT, COUNT)

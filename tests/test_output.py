@@ -7,10 +7,10 @@ import meshio
 import numpy as np
 import pytest
 
-from rbcsph.case import case_from_dict
-from rbcsph.output import ParticleWriter, read_frames, read_pvd
-from rbcsph.particles import FLUID
-from rbcsph.simulation import Simulation
+from rbcsph.config.case import case_from_dict
+from rbcsph.output.vtu import ParticleWriter, read_frames, read_pvd
+from rbcsph.sph.particles import FLUID
+from rbcsph.run.simulation import Simulation
 
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 

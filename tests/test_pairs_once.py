@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import rbcsph.runtime
-from rbcsph.boxes import periodic_box
-from rbcsph.case import load_case
-from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.integrator import TimeStepLimits
-from rbcsph.physics import Physics, PhysicsOptions
-from rbcsph.simulation import Simulation
-from rbcsph.transport import ConstantTransport
+import rbcsph.config.runtime
+from rbcsph.setup.boxes import periodic_box
+from rbcsph.config.case import load_case
+from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.sph.integrator import TimeStepLimits
+from rbcsph.physics.passes import Physics, PhysicsOptions
+from rbcsph.run.simulation import Simulation
+from rbcsph.fluids.transport import ConstantTransport
 
 CASES = Path(__file__).parents[1] / "cases"
 FIELDS = ("density", "wall_neighbours", "pressure_term", "acceleration", "entropy_rate")
@@ -37,7 +37,7 @@ def parallel_loops():
     the test session's runtime has several threads, so this makes the loops, and the
     stripes of the pairs-once passes, parallel. A test may switch back to serial."""
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 0)
+        patch.setattr(rbcsph.config.runtime, "PARALLEL_MIN_PARTICLES", 0)
         yield
 
 
@@ -68,7 +68,7 @@ def test_walled_cell_with_anti_clumping_terms(loops, monkeypatch):
     core and wall barrier) after some convecting steps: every wall branch of the
     rates pair is exercised from both sides; with parallel and with serial loops."""
     if loops == "serial":
-        monkeypatch.setattr(rbcsph.runtime, "PARALLEL_MIN_PARTICLES", 10**9)
+        monkeypatch.setattr(rbcsph.config.runtime, "PARALLEL_MIN_PARTICLES", 10**9)
     case = load_case(CASES / "quickstart.toml", ["resolution.particles_per_height=16", "cell.sides=walls",
                                                  "initial.settle_time=0.0"])  # fmt: skip
     simulation = Simulation(case, write=False)
@@ -133,10 +133,10 @@ def test_default_is_pairs_once_on_the_cpu_only(arch, once, box_3d, monkeypatch):
     """The stripes are a few long serial loops: the CPU default, not a GPU's."""
     import dataclasses
 
-    import rbcsph.physics
+    import rbcsph.physics.passes
 
-    settings = dataclasses.replace(rbcsph.runtime.current_settings(), arch=arch)
-    monkeypatch.setattr(rbcsph.physics, "current_settings", lambda: settings)
+    settings = dataclasses.replace(rbcsph.config.runtime.current_settings(), arch=arch)
+    monkeypatch.setattr(rbcsph.physics.passes, "current_settings", lambda: settings)
     physics = box_3d.physics
     made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
     assert made.pairs_once is once

@@ -9,13 +9,13 @@ import matplotlib
 import numpy as np
 import pytest
 
-from rbcsph import render
-from rbcsph.case import case_from_dict
-from rbcsph.output import ParticleWriter, read_frames
-from rbcsph.plots import plot_kinetic_energy, plot_nusselt, plot_run
-from rbcsph.movies import render_run, write_movie
-from rbcsph.render import RenderError, check_rendering, render_frame
-from rbcsph.simulation import Simulation
+from rbcsph.output.vtu import render
+from rbcsph.config.case import case_from_dict
+from rbcsph.output.vtu import ParticleWriter, read_frames
+from rbcsph.output.plots import plot_kinetic_energy, plot_nusselt, plot_run
+from rbcsph.output.movies import render_run, write_movie
+from rbcsph.output.render import RenderError, check_rendering, render_frame
+from rbcsph.run.simulation import Simulation
 
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 SIZE = (480, 270)
@@ -194,7 +194,7 @@ def test_side_walls_and_3d_frames(rendering, run):
 
 def test_live_renderer_draws_every_kth_output(rendering, run):
     """render.every: frames drawn during a run, after the particle writer."""
-    from rbcsph.movies import LiveRenderer
+    from rbcsph.output.movies import LiveRenderer
 
     sim, out = run
     live = LiveRenderer(every=2, fields=("temperature",), size=SIZE)

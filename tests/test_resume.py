@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from rbcsph.cli import main
-from rbcsph.io import load_checkpoint, read_diagnostics_rows
-from rbcsph.simulation import Simulation
+from rbcsph.output.files import load_checkpoint, read_diagnostics_rows
+from rbcsph.run.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICKSTART = str(ROOT / "cases" / "quickstart.toml")

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rbcsph.case import case_from_dict
-from rbcsph.particles import FLUID, ISOTHERMAL_WALL
-from rbcsph.simulation import Simulation
+from rbcsph.config.case import case_from_dict
+from rbcsph.sph.particles import FLUID, ISOTHERMAL_WALL
+from rbcsph.run.simulation import Simulation
 
 CASES = Path(__file__).parents[1] / "cases"
 DIFFUSION_TIME = 3.8  # L^2 / kappa of cases/conduction.toml [s]

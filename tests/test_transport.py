@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rbcsph.transport import ConstantTransport, TabulatedTransport
+from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
 # helium-gas-like power laws about 5 K (shape matters, not the exact values)
 MU_5K, LAMBDA_5K = 1.28e-6, 9.6e-3  # Pa s, W/(m K)

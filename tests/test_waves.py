@@ -11,11 +11,11 @@ of the mode amplitude over 0.3 decay times of integration.
 import numpy as np
 import pytest
 
-from rbcsph.boxes import box_length, periodic_box
-from rbcsph.eos import IsobaricEOS, LinearLaw
-from rbcsph.geometry import default_smoothing_ratio
-from rbcsph.physics import PhysicsOptions
-from rbcsph.transport import ConstantTransport
+from rbcsph.setup.boxes import box_length, periodic_box
+from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.setup.lattice import default_smoothing_ratio
+from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.fluids.transport import ConstantTransport
 
 KINEMATIC_VISCOSITY = 0.1  # m^2/s, with dr = 1 m
 DIFFUSIVITY = 0.1

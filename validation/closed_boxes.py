@@ -62,9 +62,9 @@ REFERENCE_GRIDS = {2.0: ((56, 28), (40, 20)), 4.0: ((80, 28), (64, 20))}
 def nearest_steady_state(run, aspect_ratio: float, grids=None) -> dict:
     """Nu, rolls and linear stability of the steady state nearest to the run's final state,
     on the grids (fine, coarse) (default: REFERENCE_GRIDS of the aspect ratio)."""
-    from rbcsph.case import load_case
-    from rbcsph.fluids import build_fluid
-    from rbcsph.runtime import current_settings, init_taichi
+    from rbcsph.config.case import load_case
+    from rbcsph.fluids.model import build_fluid
+    from rbcsph.config.runtime import current_settings, init_taichi
     from validation.reference import from_particles, grid, steady
 
     if current_settings() is None:  # tabulated fluids (helium) build Taichi tables

@@ -46,9 +46,9 @@ def box_run(name: str, extra: dict, root, quick: bool):
 def plate_flux_profile(run) -> dict:
     """Heat from each plate per lattice column of the final state, over the conductive rate of
     a column, with the columns' centres over L (plate particles under a side wall conduct nothing)."""
-    from rbcsph.case import load_case
-    from rbcsph.io import load_checkpoint
-    from rbcsph.simulation import Simulation
+    from rbcsph.config.case import load_case
+    from rbcsph.output.files import load_checkpoint
+    from rbcsph.run.simulation import Simulation
 
     case = load_case(run.out / "case.resolved.toml")
     simulation = Simulation(case, write=False, initialise=False)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rbcsph.geometry import default_smoothing_ratio
+from rbcsph.setup.lattice import default_smoothing_ratio
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # the studies use validation.reference, the steady Boussinesq solver
@@ -69,7 +69,7 @@ class CaseRun:
         return json.loads(marker.read_text()) == {"case": str(self.case), "overrides": self.overrides}
 
     def diagnostics(self) -> dict[str, np.ndarray]:
-        from rbcsph.io import read_diagnostics
+        from rbcsph.output.files import read_diagnostics
 
         return read_diagnostics(self.out / "diagnostics.csv")
 
@@ -125,7 +125,7 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 
 def provenance() -> dict:
-    from rbcsph.simulation import _git_commit
+    from rbcsph.run.simulation import _git_commit
 
     return {
         "git_commit": _git_commit(),
@@ -135,7 +135,7 @@ def provenance() -> dict:
 
 
 def write_results(path: Path, data: dict) -> Path:
-    from rbcsph.io import write_json
+    from rbcsph.output.files import write_json
 
     path.parent.mkdir(parents=True, exist_ok=True)
     write_json(path, {**provenance(), **data})
@@ -145,9 +145,9 @@ def write_results(path: Path, data: dict) -> Path:
 
 def free_fall_time(case_path: Path, overrides: dict) -> float:
     """t_ff of a case after overrides, without building particles."""
-    from rbcsph.case import load_case
-    from rbcsph.fluids import build_fluid
-    from rbcsph.runtime import current_settings, init_taichi
+    from rbcsph.config.case import load_case
+    from rbcsph.fluids.model import build_fluid
+    from rbcsph.config.runtime import current_settings, init_taichi
 
     if current_settings() is None:  # EOS set-up (e.g. the stiffened gas) runs kernels
         init_taichi("cpu", "f64", threads=1)

@@ -66,7 +66,7 @@ def mode_amplitudes(run, height, t_hot, t_cold):
     Projecting on the seeded roll (any horizontal phase) filters out the acoustic
     and lattice noise that sets a floor under the kinetic energy of a decaying mode.
     """
-    from rbcsph.output import read_frames
+    from rbcsph.output.vtu import read_frames
 
     k = 3.117 / height
     times, velocity_mode, temperature_mode = [], [], []

@@ -33,10 +33,10 @@ import numpy as np
 from numpy.polynomial import legendre
 from scipy.spatial import cKDTree
 
-from rbcsph.case import load_case
+from rbcsph.config.case import load_case
 
 sys.path.insert(0, str(common.ROOT / "benchmarks" / "peers"))
-from numpy_sph import Wendland  # the NumPy twin of rbcsph.kernel.WendlandC2
+from numpy_sph import Wendland  # the NumPy twin of rbcsph.sph.kernel.WendlandC2
 
 MODES, DEGREE = 6, 14
 

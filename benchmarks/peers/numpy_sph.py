@@ -34,7 +34,7 @@ NORMALISATION = {2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}
 
 def hexagonal_lattice(cells, spacing: float):
     """Hexagonal lattice of mean spacing ``spacing`` filling ``cells = (nx, ny)`` cells
-    of two particles each (the layout of rbcsph.geometry.periodic_lattice): (x, box)."""
+    of two particles each (the layout of rbcsph.setup.lattice.periodic_lattice): (x, box)."""
     a = spacing * math.sqrt(2.0 / math.sqrt(3.0))
     edge = np.array([a, a * math.sqrt(3.0)])
     basis = np.array([[0.0, 0.0], [0.5 * a, 0.5 * edge[1]]])

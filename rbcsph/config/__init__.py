@@ -1,0 +1,1 @@
+"""Configuration: the case schema and the Taichi runtime."""

@@ -1,0 +1,1 @@
+"""Fluid models: equations of state, transport laws, helium tables, EOS fits."""

@@ -1,0 +1,1 @@
+"""Outputs: files, particle frames, rendering, movies, plots."""

@@ -1,0 +1,1 @@
+"""The physics of one step: pair terms and the passes that sum them."""

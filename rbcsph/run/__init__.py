@@ -1,0 +1,1 @@
+"""A run: the builder, the simulation loop, schedules, diagnostics, health, summary."""

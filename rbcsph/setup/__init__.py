@@ -1,0 +1,1 @@
+"""Set-up: lattices, the convection cell, test boxes, the initial state."""

@@ -1,0 +1,1 @@
+"""The SPH core: particles, kernel, cell list, integrator, solver."""
