@@ -1,7 +1,7 @@
 """Two versions of rbcsph timed in one process, step for step (not a test).
 
 On a shared machine the speed of the same code varies by 1.5x within minutes
-(docs/performance_history.md, session 6), which hides changes of a few per cent between
+(docs/performance.md, "Machine and method"), which hides changes of a few per cent between
 runs in separate processes, even interleaved. Here both versions live in one
 process: each git revision's ``rbcsph/`` is unpacked under its own package name
 (``rbcsph_a``, ``rbcsph_b``, imports rewritten), both build the benchmark box of
