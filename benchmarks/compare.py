@@ -221,7 +221,9 @@ def rbcsph_case(dim, count, ratio, target, chunks, cross_check=False, steps=None
     rss1_live = rss_bytes()
     n = solver.particles.count
     best = min(timings)
-    neighbours = solver.cells.neighbour_counts(solver.particles) - 1
+    from rbcsph.sph.inspection import CellListProbe
+
+    neighbours = CellListProbe(solver.cells).neighbour_counts(solver.particles) - 1
     result = {
         "code": "rbcsph" if profile == "bare" else f"rbcsph-{profile}",
         "profile": profile,

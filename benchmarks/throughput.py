@@ -118,7 +118,9 @@ def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: floa
         ti.sync()
         timings.append(time.perf_counter() - t0)
     best = min(timings)
-    neighbours = solver.cells.neighbour_counts(solver.particles) - 1  # without self
+    from rbcsph.sph.inspection import CellListProbe
+
+    neighbours = CellListProbe(solver.cells).neighbour_counts(solver.particles) - 1  # without self
     return {
         "dim": dim,
         "profile": profile,

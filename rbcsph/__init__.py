@@ -2,7 +2,7 @@
 
 Importing this package has no side effects: Taichi is not initialised and no
 field is allocated. Call :func:`rbcsph.config.runtime.init_taichi` (the CLI does) and
-then build a :class:`Solver` or a :class:`Simulation`.
+then build a :class:`Solver`, or a :class:`Simulation` with :func:`build_simulation`.
 """
 
 from importlib import import_module
@@ -15,6 +15,7 @@ _LAZY = {
     "Solver": "rbcsph.sph.solver",
     "SolverSettings": "rbcsph.sph.solver",
     "Simulation": "rbcsph.run.simulation",
+    "build_simulation": "rbcsph.build",
     "load_case": "rbcsph.config.case",
     "CaseError": "rbcsph.config.case",
 }

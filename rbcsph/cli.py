@@ -169,8 +169,8 @@ class _Progress:
     line every ~10 % (of t_end, or of max_steps when that comes first)."""
 
     def __init__(self, sim, bar: bool):
-        run, s = sim.case.run, sim.solver
-        self.t_end, self.max_steps, self.last = run.t_end, run.max_steps, None
+        control, s = sim.control, sim.solver
+        self.t_end, self.max_steps, self.last = control.t_end, control.max_steps, None
         self.started, self.start_step = time.perf_counter(), s.step_count
         self.mark = math.floor(10 * self._fraction(s.time, s.step_count)) + 1
         self.bar = None
@@ -227,35 +227,6 @@ class _Signals:
             signal.signal(number, handler)
 
 
-def _plot(out_dir) -> None:
-    """The end-of-run plots (Nu, kinetic energy, temperature profile); a plotting
-    problem is reported, never turned into a failed run."""
-    try:
-        from rbcsph.output.plots import plot_run
-
-        for path in plot_run(out_dir):
-            log.info("wrote %s", path)
-    except Exception as exc:  # noqa: BLE001 - the run itself succeeded
-        print(f"warning: no plots: {type(exc).__name__}: {exc}", file=sys.stderr)
-
-
-def _attach_writers(sim) -> None:
-    """Particle frames (VTU/PVD) at every output, which ``render`` reads back."""
-    try:
-        from rbcsph.output.vtu import ParticleWriter
-    except ImportError as exc:  # rbcsph.output.vtu or meshio missing: diagnostics only
-        log.warning("no particle frames: %s", exc)
-        return
-    writers = getattr(sim, "writers", None)
-    if writers is not None and not any(isinstance(w, ParticleWriter) for w in writers):
-        writers.append(ParticleWriter(sim.output, sim.case.output.write_walls))
-        render = sim.case.render
-        if render.every > 0:  # frames drawn during the run (render.every outputs apart)
-            from rbcsph.output.movies import LiveRenderer
-
-            writers.append(LiveRenderer(render.every, render.fields, render.size))
-
-
 # -- commands -------------------------------------------------------------------------------
 def _run(args, resume: bool) -> int:
     from rbcsph.output.files import CHECKPOINT
@@ -267,17 +238,16 @@ def _run(args, resume: bool) -> int:
             raise UserError(f"{directory}: no {CHECKPOINT} to resume from")
         load_case(directory / "case.resolved.toml", overrides)  # bad overrides fail before Taichi starts
         _init_taichi(args)
-        from rbcsph.run.simulation import Simulation
+        from rbcsph.build import resume_simulation
 
-        sim = Simulation.resume(directory, overrides)
+        sim = resume_simulation(directory, overrides)
         print(f"resuming {directory} at step {sim.solver.step_count}, t = {sim.solver.time:.6g} s")
     else:
         case = load_case(args.case, overrides)
         _init_taichi(args)
-        from rbcsph.run.simulation import Simulation
+        from rbcsph.build import build_simulation
 
-        sim = Simulation(case, output=args.out)
-    _attach_writers(sim)
+        sim = build_simulation(case, output=args.out)
     info = sim.info()
     for text in info["warnings"]:
         print(f"warning: {text}", file=sys.stderr)
@@ -321,7 +291,6 @@ def _run(args, resume: bool) -> int:
         last = progress.last
         print(f"Nu at t = {last['time']:.4g} s (averaging window not reached): bottom {last['nusselt_bottom']:.4f}, "
               f"top {last['nusselt_top']:.4f}, volume {last['nusselt_volume']:.4f}")
-    _plot(sim.output)
     print(f"outputs in {sim.output}")
     return 0
 
@@ -329,14 +298,14 @@ def _run(args, resume: bool) -> int:
 def _info(args) -> int:
     case = load_case(args.case, args.set)
     _init_taichi(args)
-    from rbcsph.run.simulation import Simulation
+    from rbcsph.build import build_simulation
 
-    info = Simulation(case, write=False).info()
+    info = build_simulation(case, write=False).info()
     if args.json:
         print(json.dumps(_plain(info), indent=2, allow_nan=False))
         return 0
     rows = [
-        ("case", f"{info['case']} ({info['dim']}-D, {case.cell.sides} sides)"),
+        ("case", f"{info['case']} ({info['dim']}-D, {'periodic' if info['periodic'] else 'walls'} sides)"),
         ("particles", f"{info['particles']} ({info['fluid_particles']} fluid, {info['wall_particles']} wall)"),
         ("Ra", f"{info['rayleigh']:.4g}"),
         ("Pr", f"{info['prandtl']:.4g}"),
@@ -348,7 +317,7 @@ def _info(args) -> int:
         ("expected Mach", f"{info['expected_mach']:.3g}"),
         ("compression g L/c^2", f"{info['compression']:.3g}"),
         ("dt", f"{info['dt']:.4g} s ({info['dt_constraint']})"),
-        ("steps", f"{info['steps']} (t_end = {case.run.t_end:g} s)"),
+        ("steps", f"{info['steps']} (t_end = {info['t_end']:g} s)"),
         ("estimated wall time", _duration(info["estimated_wall_seconds"])),
     ]
     ratios = [(label, info["property_contrasts"].get(key, {}).get("ratio")) for label, key in
@@ -365,7 +334,7 @@ def _info(args) -> int:
 
 
 def _fit_eos(args) -> int:
-    from rbcsph.fluids.model import fit_eos
+    from rbcsph.fluids import fit_eos
 
     try:
         result = fit_eos.fit_eos(args.fluid, args.temperature, args.pressure, args.order, args.samples,

@@ -1,4 +1,4 @@
-"""The convection cell against what physics demands of it (physics.md §5, §7):
+"""The convection cell against what physics demands of it (docs/physics.md §5, §7):
 
 1. a fluid without a temperature difference, gravity on, side walls on, stays at rest;
 2. the conduction case stays linear with Nu = 1 at both plates, from the plate
@@ -16,7 +16,9 @@ import pytest
 
 from rbcsph.config.case import case_from_dict
 from rbcsph.run.diagnostics import profile
-from rbcsph.run.simulation import Simulation
+from rbcsph.build import build_simulation
+from rbcsph.run.summary import non_boussinesq
+from rbcsph.setup.initial_state import Plates
 
 CASES = Path(__file__).parents[1] / "cases"
 
@@ -48,7 +50,7 @@ def test_quiescent_box_stays_at_rest():
             "initial.perturbation=none",
         ],
     )
-    simulation = Simulation(case, write=False)
+    simulation = build_simulation(case, write=False)
     solver = simulation.solver
     speeds = []
     while solver.time < matching["free_fall_time"]:
@@ -61,7 +63,7 @@ def test_quiescent_box_stays_at_rest():
 @pytest.fixture(scope="module")
 def conduction_run():
     case = case_from_dict(case_dict("conduction.toml"), "conduction", ["resolution.particles_per_height=16"])
-    simulation = Simulation(case, write=False)
+    simulation = build_simulation(case, write=False)
     simulation.solver.run(until=case.run.t_end)  # one diffusion time
     return simulation
 
@@ -69,7 +71,8 @@ def conduction_run():
 def test_conduction_profile_is_linear(conduction_run):
     sim = conduction_run
     z, temperature = profile(sim.solver, sim.geometry.height, bins=sim.geometry.layers[-1])
-    expected = sim.conduction_temperature(z)
+    d = sim.description
+    expected = Plates(d.t_hot, d.t_cold, d.height).conduction_temperature(z)
     error = np.max(np.abs(temperature - expected)) / sim.fluid.temperature_difference
     assert error < 0.01, f"profile error {error:.4f} dT"
 
@@ -85,11 +88,10 @@ def test_conduction_nusselt_is_one(conduction_run):
 def test_conduction_centre_temperature_and_boundary_layers(conduction_run):
     """Boussinesq conduction: centre at the plates' mean, both layers L / (2 Nu)."""
     sim, record = conduction_run, conduction_run.record()
-    t_mean = 0.5 * (sim.case.plates.t_hot + sim.case.plates.t_cold)
+    t_mean = 0.5 * (sim.description.t_hot + sim.description.t_cold)
     assert abs(record["centre_temperature"] - t_mean) < 1e-3 * sim.fluid.temperature_difference
-    series = {"centre_temperature": np.array([record["centre_temperature"]])}
     summary = {"nusselt_bottom_mean": record["nusselt_bottom"], "nusselt_top_mean": record["nusselt_top"]}
-    layers = sim._non_boussinesq(series, np.array([True]), summary)
+    layers = non_boussinesq(sim, np.array([record["centre_temperature"]]), summary)
     for side in ("bottom", "top"):
         expected = sim.geometry.height / (2.0 * summary[f"nusselt_{side}_mean"])
         assert layers[f"boundary_layer_{side}"] == pytest.approx(expected, rel=2e-3)
@@ -107,7 +109,7 @@ def test_energy_budget_closes(barrier):
         ["cell.sides=walls", "cell.aspect_ratio=1.0", "resolution.particles_per_height=16",
          "initial.perturbation=random", "initial.amplitude=0.3", *extra],  # fmt: skip
     )
-    simulation = Simulation(case, write=False)
+    simulation = build_simulation(case, write=False)
     solver = simulation.solver
     start = solver.totals()["total_energy"]
     solver.run(until=2.0 * simulation.fluid.free_fall_time)
@@ -127,7 +129,7 @@ def test_wall_barrier_radius_acts_on_force_and_potential():
     for label, extra in (("default", []), ("wide", ["numerics.lennard_jones_wall_range=1.0"])):
         case = case_from_dict(case_dict("quickstart.toml"), "barrier",
                               ["resolution.particles_per_height=12", "initial.settle_time=0.0", *extra])  # fmt: skip
-        sim = Simulation(case, write=False)
+        sim = build_simulation(case, write=False)
         solver, spacing = sim.solver, sim.geometry.spacing  # r0 = range x spacing
         kind, position = solver.particles.get("kind"), solver.particles.get("position")
         bottom = np.flatnonzero((kind != 0) & (position[:, -1] < 0.0))
@@ -155,7 +157,7 @@ def test_no_particle_reaches_a_plate_surface(barrier_range):
     case = case_from_dict(data, "shoot", ["resolution.particles_per_height=12", "initial.settle_time=0.0",
                                           "cell.sides=walls", "cell.aspect_ratio=1.0",
                                           f"numerics.surface_barrier_range={barrier_range}"])  # fmt: skip
-    simulation = Simulation(case, write=False)
+    simulation = build_simulation(case, write=False)
     solver, p = simulation.solver, simulation.solver.particles
     kind, position = p.get("kind"), p.get("position")
     fluid = np.flatnonzero(kind == 0)

@@ -1,6 +1,6 @@
 """The odd-even (checkerboard) temperature mode on a square lattice
-(physics.md §3): the SPH gradient of T_ij = T0 + dT (-1)^(i+j) vanishes, so the
-seed's two-step conduction form carries no heat for it and never damps it;
+(docs/physics.md §3): the SPH gradient of T_ij = T0 + dT (-1)^(i+j) vanishes, so the
+thesis's two-step conduction form carries no heat for it and never damps it;
 the one-step pairwise form damps it fast. This is why "pairwise" is the default.
 """
 
@@ -9,7 +9,7 @@ import pytest
 
 from rbcsph.setup.boxes import periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
-from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
 DIFFUSIVITY = 0.1  # m^2/s with dr = 1 m, rho = c_p = 1

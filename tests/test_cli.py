@@ -109,7 +109,7 @@ def test_info(capsys, monkeypatch):
         def info(self):
             return dict(info)
 
-    monkeypatch.setattr("rbcsph.run.simulation.Simulation", Stub)
+    monkeypatch.setattr("rbcsph.build.build_simulation", Stub)
     assert main(["info", str(QUICKSTART), "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["rayleigh"] is None and again["free_fall_time"] is None
@@ -151,7 +151,8 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
         """A Simulation whose time loop blows up (no Taichi involved)."""
 
         def __init__(self, case, output=None):
-            self.case, self.output, self.write, self.writers = case, Path(output), True, []
+            self.output, self.write = Path(output), True
+            self.control = types.SimpleNamespace(t_end=case.run.t_end, max_steps=case.run.max_steps)
             self.solver = types.SimpleNamespace(time=0.0, step_count=0)
             self.status = "created"
 
@@ -166,7 +167,7 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
         def summary(self):
             return {"status": self.status}
 
-    monkeypatch.setattr("rbcsph.run.simulation.Simulation", Failing)
+    monkeypatch.setattr("rbcsph.build.build_simulation", Failing)
     assert main([str(QUICKSTART), "--out", str(tmp_path / "run"), "--no-progress"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "warning: coarse"

@@ -1,4 +1,4 @@
-"""Exact bookkeeping in a periodic box (physics.md §2, §3).
+"""Exact bookkeeping in a periodic box (docs/physics.md §2, §3).
 
 * total momentum is conserved to round-off with dissipation on;
 * the dissipative rates conserve energy pair by pair:
@@ -14,7 +14,7 @@ import pytest
 from rbcsph.setup.boxes import box_length, periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.sph.integrator import TimeStepLimits
-from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
 CELLS = (32, 16)  # hexagonal lattice cells: 1024 particles, dr = 1 m

@@ -1,4 +1,4 @@
-"""Equations of state (physics.md §4): thermodynamic identities, inverses, tables.
+"""Equations of state (docs/physics.md §4): thermodynamic identities, inverses, tables.
 
 Derivatives are 4th-order central differences with steps 1e-3 of the variable's scale:
 truncation ~1e-12 and round-off ~1e-13, times the cancellation factor of liquids

@@ -115,10 +115,10 @@ def test_each_unphysical_state_is_named():
 
     from rbcsph.config.case import load_case
     from rbcsph.run.health import RunFailure, check_state
-    from rbcsph.run.simulation import Simulation
+    from rbcsph.build import build_simulation
 
     case = load_case(QUICKSTART, ["resolution.particles_per_height=12", "initial.settle_time=0.0"])
-    sim = Simulation(case, write=False)
+    sim = build_simulation(case, write=False)
     p = sim.solver.particles
     fluid = int(np.flatnonzero(p.get("kind") == 0)[0])
     check_state(sim)  # the initial state is healthy
@@ -174,7 +174,7 @@ def test_an_escape_between_outputs_is_caught_at_the_next_diagnostics_row(tmp_pat
     run.on_escape = "warn" the run completes and its summary says when it happened."""
     from rbcsph.config.case import load_case
     from rbcsph.run.health import RunFailure
-    from rbcsph.run.simulation import Simulation
+    from rbcsph.build import build_simulation
 
     def push_into_plate(simulation):
         def progress(row):
@@ -187,7 +187,7 @@ def test_an_escape_between_outputs_is_caught_at_the_next_diagnostics_row(tmp_pat
 
     overrides = ["resolution.particles_per_height=12", "run.max_steps=60", "output.interval=10.0",
                  "numerics.surface_barrier_range=0.0", "render.every=0"]  # fmt: skip
-    failing = Simulation(load_case(QUICKSTART, overrides), output=tmp_path / "fail")
+    failing = build_simulation(load_case(QUICKSTART, overrides), output=tmp_path / "fail")
     try:
         failing.run(progress=push_into_plate(failing))
     except RunFailure as failure:
@@ -195,7 +195,7 @@ def test_an_escape_between_outputs_is_caught_at_the_next_diagnostics_row(tmp_pat
     else:
         raise AssertionError("the escape was not caught")
     assert json.loads((tmp_path / "fail" / "summary.json").read_text())["status"] == "failed"
-    warned = Simulation(load_case(QUICKSTART, [*overrides, "run.on_escape=warn"]), output=tmp_path / "warn")
+    warned = build_simulation(load_case(QUICKSTART, [*overrides, "run.on_escape=warn"]), output=tmp_path / "warn")
     summary = warned.run(progress=push_into_plate(warned))
     assert summary["status"] == "completed" and summary["escaped_max"] == 1
     assert any("left the cell" in warning and "step 40" in warning for warning in summary["warnings"])

@@ -12,12 +12,13 @@ import tomli_w
 import tomllib
 from CoolProp.CoolProp import PropsSI
 
-from rbcsph.fluids.model import fit_eos
+from rbcsph.fluids import fit_eos
 from rbcsph.config.case import load_case
 from rbcsph.cli import main
 from rbcsph.fluids.eos import PolynomialFit
 from rbcsph.fluids.eos.polynomial import THESIS_HELIUM
-from rbcsph.fluids.model import FluidError, build_fluid
+from rbcsph.build.fluid import build_fluid
+from rbcsph.fluids.model import FluidError
 
 _fits = {}
 

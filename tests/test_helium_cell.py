@@ -15,14 +15,15 @@ import pytest
 from rbcsph.config.case import load_case
 from rbcsph.run.health import check_state
 from rbcsph.sph.particles import FLUID
-from rbcsph.run.simulation import CLUMPING_LIMIT, Simulation, clumping_warning
+from rbcsph.build import build_simulation
+from rbcsph.run.summary import CLUMPING_LIMIT, clumping_warning
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "helium_5K.toml"
 
 
 @pytest.fixture(scope="module")
 def short_run():
-    simulation = Simulation(load_case(CASE), write=False)
+    simulation = build_simulation(load_case(CASE), write=False)
     records = [simulation.record()]
     for _ in range(8):
         simulation.solver.run(steps=50)
@@ -36,7 +37,8 @@ def test_helium_case_numbers(short_run):
     simulation, _ = short_run
     assert simulation.fluid.rayleigh == pytest.approx(1.0e4, rel=0.03)
     assert 0.85 < simulation.fluid.prandtl < 0.95
-    assert simulation.case.plates.t_cold == 5.0 and simulation.case.plates.t_hot - simulation.case.plates.t_cold == pytest.approx(0.05)
+    d = simulation.description
+    assert d.t_cold == 5.0 and d.t_hot - d.t_cold == pytest.approx(0.05)
 
 
 def test_helium_short_run_is_stable(short_run):

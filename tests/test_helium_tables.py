@@ -1,4 +1,4 @@
-"""CoolProp helium tables (rbcsph.fluids.helium) and the helium fluid (physics.md §4.3).
+"""CoolProp helium tables (rbcsph.fluids.helium) and the helium fluid (docs/physics.md §4.3).
 
 References are direct CoolProp calls (PropsSI), independent of the AbstractState path
 the tables are built with. Off-node temperatures: mid-cell points of the temperature
@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from CoolProp.CoolProp import PropsSI
 
-from rbcsph.fluids.model import helium
+from rbcsph.fluids import helium
 from rbcsph.config.case import case_from_dict
 from rbcsph.fluids.eos import IsobaricEOS, TableLaw
-from rbcsph.fluids.model import FluidError, build_fluid, sound_speed_factor
+from rbcsph.build.fluid import build_fluid
+from rbcsph.fluids.model import FluidError, sound_speed_factor
 from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
 P0 = 1e5  # Pa
@@ -289,11 +290,11 @@ def test_helium_fluid_errors_name_the_key():
 def test_tabulated_transport_reaches_the_solver():
     """Per-particle mu, lambda in the solver are CoolProp's at each particle's T (walls too)."""
     from rbcsph.sph.particles import FLUID
-    from rbcsph.run.simulation import Simulation
+    from rbcsph.build import build_simulation
 
     case = case_from_dict({**HELIUM_CASE, "cell": {"height": 0.01, "aspect_ratio": 1.0, "sides": "periodic"},
                            "initial": {"settle_time": 0.0}})
-    sim = Simulation(case, write=False)
+    sim = build_simulation(case, write=False)
     p = sim.solver.particles
     temperature, fluid = p.get("temperature"), p.get("kind") == FLUID
     mu, conductivity = p.get("viscosity"), p.get("conductivity")

@@ -36,7 +36,7 @@ def test_single_precision_box_runs():
         init_taichi("cpu", "f32")
         from rbcsph.setup.boxes import periodic_box
         from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
-        from rbcsph.physics.passes import PhysicsOptions
+        from rbcsph.physics.options import PhysicsOptions
         from rbcsph.fluids.transport import ConstantTransport
         eos = IsobaricEOS(LinearLaw(density=1.0, expansion=0.01, heat_capacity=1.0, reference_temperature=1.0),
                           pressure=1.0, sound_speed=1.0)

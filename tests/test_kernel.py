@@ -1,4 +1,4 @@
-"""Wendland C2 kernel: normalisation, derivative, compact support (physics.md §1)."""
+"""Wendland C2 kernel: normalisation, derivative, compact support (docs/physics.md §1)."""
 
 import math
 
@@ -31,7 +31,7 @@ def test_integral_is_one(kernels, dim):
 
 @pytest.mark.parametrize("dim, printed_integral", [(1, 1.4), (2, 1.5333), (3, 1.6)])
 def test_thesis_printed_form_is_not_normalised(dim, printed_integral):
-    """The seed's (1.6) with (1 + 4q) integrates to 1.4 / 1.53 / 1.6: why (1 + 2q) is used."""
+    """The thesis's (1.6) with (1 + 4q) integrates to 1.4 / 1.53 / 1.6: why (1 + 2q) is used."""
     h = 1.0
     printed = lambda r: NORMALISATION[dim] / h**dim * (1 - r / (2 * h)) ** 4 * (1 + 4 * r / h)
     assert radial_integral(printed, h, dim) == pytest.approx(printed_integral, abs=1e-3)

@@ -12,7 +12,7 @@ import pytest
 from rbcsph.setup.boxes import periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.setup.lattice import default_smoothing_ratio
-from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
 

@@ -6,6 +6,7 @@ import pytest
 
 import rbcsph.config.runtime
 from rbcsph.setup.lattice import jitter, periodic_lattice
+from rbcsph.sph.inspection import CellListProbe
 from rbcsph.sph.cell_list import X_SUBDIVISION, CellList
 from rbcsph.sph.particles import ParticleSet, storage_length
 
@@ -70,6 +71,7 @@ def parallel_loops(monkeypatch):
 def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision):
     particles = ParticleSet(dim, COUNT)
     cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT, x_subdivision)
+    probe = CellListProbe(cells)
     assert cells.cell_size[0] * x_subdivision >= SUPPORT
     assert all(size >= SUPPORT for size in cells.cell_size[1:])
     for name, position in arrangements(dim, lower, upper, periodic, np.asarray(cells.cell_size), seed=dim):
@@ -82,18 +84,18 @@ def test_cell_list_equals_brute_force(dim, lower, upper, periodic, x_subdivision
         assert np.array_equal(np.sort(identity), np.arange(COUNT))
         np.testing.assert_array_equal(sorted_position, position[identity])
         expected = brute_force_signatures(sorted_position, lower, upper, periodic, SUPPORT)
-        got = cells.neighbour_signatures(particles)
+        got = probe.neighbour_signatures(particles)
         np.testing.assert_array_equal(got, expected, err_msg=f"row-range iterator, {name}")
         for pad in (1, 16):  # the branch-free scan, plain and padded past the row ranges
-            got = cells.candidate_signatures(particles, pad)
+            got = probe.candidate_signatures(particles, pad)
             np.testing.assert_array_equal(got, expected, err_msg=f"candidate scan, pad {pad}, {name}")
         # Pairs once: i's side and the partners' sides add up to the neighbour set
         # without the self pair, with the support test and branch-free (padded).
         own = np.stack([np.ones(COUNT), np.arange(COUNT), np.arange(COUNT) ** 2.0], axis=1)
         for every, pad in ((False, 1), (True, 4)):
-            got = cells.pair_once_signatures(particles, every, pad) + own
+            got = probe.pair_once_signatures(particles, every, pad) + own
             np.testing.assert_array_equal(got, expected, err_msg=f"pairs once, every {every}, pad {pad}, {name}")
-        counts, table = cells.neighbour_table(particles, 400)
+        counts, table = probe.neighbour_table(particles, 400)
         np.testing.assert_array_equal(counts, expected[:, 0], err_msg=f"cell scan, {name}")
 
 
@@ -142,6 +144,7 @@ def test_non_finite_positions_are_binned_not_fatal():
     lower, upper, periodic = (0.0, 0.0), (1.0, 0.9), (False, False)
     particles = ParticleSet(2, COUNT)
     cells = CellList(2, lower, upper, periodic, SUPPORT, COUNT)
+    probe = CellListProbe(cells)
     position = np.random.default_rng(7).random((COUNT, 2)) * np.asarray(upper)
     position[3] = np.nan
     position[5] = (np.inf, -np.inf)
@@ -151,8 +154,8 @@ def test_non_finite_positions_are_binned_not_fatal():
     sorted_position = particles.get("position")
     with np.errstate(invalid="ignore"):
         expected = brute_force_signatures(sorted_position, lower, upper, periodic, SUPPORT)
-    np.testing.assert_array_equal(cells.neighbour_signatures(particles), expected)
-    np.testing.assert_array_equal(cells.candidate_signatures(particles, 4), expected)
+    np.testing.assert_array_equal(probe.neighbour_signatures(particles), expected)
+    np.testing.assert_array_equal(probe.candidate_signatures(particles, 4), expected)
     start = cells.start.to_numpy()
     assert start[-1] == COUNT and np.all(np.diff(start) >= 0)
 

@@ -10,7 +10,7 @@ import pytest
 from rbcsph.config.case import case_from_dict
 from rbcsph.output.vtu import ParticleWriter, read_frames, read_pvd
 from rbcsph.sph.particles import FLUID
-from rbcsph.run.simulation import Simulation
+from rbcsph.build import build_simulation
 
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 
@@ -26,7 +26,7 @@ def small_case(**sections):
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    return Simulation(small_case(), output=tmp_path_factory.mktemp("run"), write=True)
+    return build_simulation(small_case(), output=tmp_path_factory.mktemp("run"), write=True)
 
 
 def no_temporaries(folder: Path) -> bool:
@@ -148,13 +148,36 @@ def test_killed_write_leaves_valid_collection(sim, tmp_path, monkeypatch):
     assert no_temporaries(tmp_path)
 
 
-def test_simulation_calls_writers(tmp_path_factory):
-    """The writer as a Simulation.writers hook: a frame at t = 0 and one per output interval."""
+def test_a_run_writes_a_frame_at_each_output_time(tmp_path_factory):
+    """The builder schedules the writer: a frame at t = 0 and one per output interval."""
     case = small_case(run={"max_steps": 12}, output={"interval": 1e-3, "diagnostics_every": 4})
     out = tmp_path_factory.mktemp("hooked")
-    simulation = Simulation(case, output=out, write=True)
-    simulation.writers.append(ParticleWriter(out, case.output.write_walls))
+    simulation = build_simulation(case, output=out, write=True)
     simulation.run()
     times = [f.time for f in read_frames(out)]
     assert times[0] == 0.0 and len(times) == 1 + int(simulation.solver.time / 1e-3 + 1e-9)
     assert len(read_frames(out, "walls")) == len(times)
+
+
+def test_python_api_and_cli_write_the_same_run_directory(tmp_path):
+    """build_simulation(case).run() and `python -m rbcsph CASE` give the same files, the same
+    diagnostics to the last bit and the same frames (rendered ones included)."""
+    import json
+
+    from rbcsph.cli import main
+    from rbcsph.config.case import load_case
+
+    overrides = ["resolution.particles_per_height=12", "initial.settle_time=0.5", "run.max_steps=16",
+                 "output.interval=0.002", "output.diagnostics_every=4", "render.every=2"]  # fmt: skip
+    api, cli = tmp_path / "api", tmp_path / "cli"
+    build_simulation(load_case(QUICKSTART, overrides), output=api).run()
+    assert main([str(QUICKSTART), "--out", str(cli), "--no-progress", *(a for o in overrides for a in ("--set", o))]) == 0
+
+    def files(folder):
+        return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+
+    assert files(api) == files(cli) and "frames/temperature_00002.png" in files(api)
+    for name in ("diagnostics.csv", "case.resolved.toml", "run.json", "particles.pvd"):
+        assert (api / name).read_bytes() == (cli / name).read_bytes(), name
+    summaries = [json.loads((folder / "summary.json").read_text()) for folder in (api, cli)]
+    assert summaries[0].keys() == summaries[1].keys() and summaries[0]["status"] == "completed"

@@ -21,8 +21,9 @@ from rbcsph.setup.boxes import periodic_box
 from rbcsph.config.case import load_case
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.sph.integrator import TimeStepLimits
-from rbcsph.physics.passes import Physics, PhysicsOptions
-from rbcsph.run.simulation import Simulation
+from rbcsph.physics.options import PhysicsOptions
+from rbcsph.physics.passes import Physics
+from rbcsph.build import build_simulation
 from rbcsph.fluids.transport import ConstantTransport
 
 CASES = Path(__file__).parents[1] / "cases"
@@ -71,7 +72,7 @@ def test_walled_cell_with_anti_clumping_terms(loops, monkeypatch):
         monkeypatch.setattr(rbcsph.config.runtime, "PARALLEL_MIN_PARTICLES", 10**9)
     case = load_case(CASES / "quickstart.toml", ["resolution.particles_per_height=16", "cell.sides=walls",
                                                  "initial.settle_time=0.0"])  # fmt: skip
-    simulation = Simulation(case, write=False)
+    simulation = build_simulation(case, write=False)
     solver = simulation.solver
     assert solver.physics.serial_loops is (loops == "serial")
     wall_data = ("wall_axis", "wall_surface", "wall_side")

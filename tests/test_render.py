@@ -9,13 +9,13 @@ import matplotlib
 import numpy as np
 import pytest
 
-from rbcsph.output.vtu import render
+from rbcsph.output import render
 from rbcsph.config.case import case_from_dict
 from rbcsph.output.vtu import ParticleWriter, read_frames
 from rbcsph.output.plots import plot_kinetic_energy, plot_nusselt, plot_run
 from rbcsph.output.movies import render_run, write_movie
 from rbcsph.output.render import RenderError, check_rendering, render_frame
-from rbcsph.run.simulation import Simulation
+from rbcsph.build import build_simulation
 
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 SIZE = (480, 270)
@@ -38,16 +38,16 @@ def run(tmp_path_factory):
     data.setdefault("initial", {})["settle_time"] = 0.5
     data["run"]["max_steps"] = 16
     data.setdefault("output", {}).update(interval=1e-3, diagnostics_every=2)
+    data["render"]["every"] = 0  # the live renderer is tested on its own below
     case = case_from_dict(data, source=str(QUICKSTART))
     out = tmp_path_factory.mktemp("run")
-    sim = Simulation(case, output=out, write=True)
-    sim.writers.append(ParticleWriter(out, case.output.write_walls))
+    sim = build_simulation(case, output=out, write=True)
     sim.run()
     return sim, out
 
 
 def cell_args(sim):
-    g, plates = sim.geometry, sim.case.plates
+    g, plates = sim.geometry, sim.description
     return dict(t_cold=plates.t_cold, t_hot=plates.t_hot, rayleigh=sim.fluid.rayleigh, dim=g.dim, height=g.height,
                 widths=g.widths)  # fmt: skip
 
@@ -192,13 +192,13 @@ def test_side_walls_and_3d_frames(rendering, run):
             assert near(image, HOT, 40.0).sum() > 100 and near(image, COLD, 40.0).sum() > 100
 
 
-def test_live_renderer_draws_every_kth_output(rendering, run):
-    """render.every: frames drawn during a run, after the particle writer."""
+def test_live_renderer_draws_the_newest_frame(rendering, run):
+    """render.every: a frame drawn during a run, after the particle writer (its schedule:
+    tests/test_schedules.py)."""
     from rbcsph.output.movies import LiveRenderer
 
     sim, out = run
-    live = LiveRenderer(every=2, fields=("temperature",), size=SIZE)
-    first, second, third = live(sim), live(sim), live(sim)
-    assert len(first) == 1 and second == [] and len(third) == 1
-    image = iio.imread(first[0])
+    (first,) = LiveRenderer(fields=("temperature",), size=SIZE)(sim)
+    assert first.name == f"temperature_{read_frames(out)[-1].index:05d}.png"
+    image = iio.imread(first)
     assert image.shape[:2] == (SIZE[1], SIZE[0]) and image.std() > 5

@@ -34,7 +34,7 @@ def assert_same_state(a: Path, b: Path):
     assert sorted(arrays_a) == sorted(arrays_b)
     different = [k for k in arrays_a if not np.array_equal(arrays_a[k], arrays_b[k])]
     assert not different, f"arrays differ after resume: {different}"
-    for key in ("time", "step", "dt", "dt_constraint", "outputs"):
+    for key in ("time", "step", "dt", "dt_constraint"):
         assert meta_a[key] == meta_b[key], key
 
 
@@ -78,6 +78,10 @@ def test_resume_is_bitwise(tmp_path, capsys, monkeypatch):
 
     assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
     assert_same_state(a, b)
+    # Frames and live renders keep their series' phase through both resumes.
+    for pattern in ("particles_*.vtu", "frames/*.png"):
+        assert sorted(p.name for p in b.glob(pattern)) == sorted(p.name for p in a.glob(pattern)), pattern
+    assert list(a.glob("frames/*.png"))
     assert json.loads((b / "summary.json").read_text())["status"] == "completed"
 
 

@@ -19,7 +19,7 @@ import pytest
 
 from rbcsph.config.case import case_from_dict
 from rbcsph.sph.particles import FLUID, ISOTHERMAL_WALL
-from rbcsph.run.simulation import Simulation
+from rbcsph.build import build_simulation
 
 CASES = Path(__file__).parents[1] / "cases"
 DIFFUSION_TIME = 3.8  # L^2 / kappa of cases/conduction.toml [s]
@@ -31,7 +31,7 @@ def conduction_box(side_wall_heat, aspect_ratio=1.0, particles_per_height=24):
     case = case_from_dict(data, "conduction_box", [
         "cell.sides=walls", f"cell.aspect_ratio={aspect_ratio}", f"resolution.particles_per_height={particles_per_height}",
         "initial.perturbation=none", f"numerics.side_wall_heat={side_wall_heat}"])  # fmt: skip
-    return Simulation(case, write=False)
+    return build_simulation(case, write=False)
 
 
 def plate_columns(simulation):

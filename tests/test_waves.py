@@ -1,5 +1,5 @@
 """Effective viscosity and conductivity from decaying waves in a periodic box
-(physics.md §3): a shear wave v_y = U sin(k x) must decay at nu k^2 and a
+(docs/physics.md §3): a shear wave v_y = U sin(k x) must decay at nu k^2 and a
 temperature wave T = T0 + dT sin(k x) at kappa k^2, within 3 %, in 2-D
 (hexagonal lattice) and 3-D (bcc lattice) at the default h/dr (2.2 in 2-D, 2.0 in 3-D).
 
@@ -14,7 +14,7 @@ import pytest
 from rbcsph.setup.boxes import box_length, periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.setup.lattice import default_smoothing_ratio
-from rbcsph.physics.passes import PhysicsOptions
+from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
 KINEMATIC_VISCOSITY = 0.1  # m^2/s, with dr = 1 m
@@ -111,7 +111,7 @@ def test_effective_transport_within_three_percent(wave_run, measure):
 def test_square_lattice_viscosity_is_anisotropic():
     """The measured lattice effect behind the default lattice choice: on a
     square lattice the central-force viscosity of an axis-aligned shear wave is
-    0.88 of the input at h/dr = 1.5 (physics.md §3); conduction stays accurate."""
+    0.88 of the input at h/dr = 1.5 (docs/method.md §1); conduction stays accurate."""
     solver, k = make_wave_box(2, "square", (48, 48), smoothing_ratio=1.5)
     density = solver.get("density").mean()
     viscosity, conductivity = instantaneous_rates(solver, k)

@@ -63,7 +63,7 @@ def nearest_steady_state(run, aspect_ratio: float, grids=None) -> dict:
     """Nu, rolls and linear stability of the steady state nearest to the run's final state,
     on the grids (fine, coarse) (default: REFERENCE_GRIDS of the aspect ratio)."""
     from rbcsph.config.case import load_case
-    from rbcsph.fluids.model import build_fluid
+    from rbcsph.build.fluid import build_fluid
     from rbcsph.config.runtime import current_settings, init_taichi
     from validation.reference import from_particles, grid, steady
 

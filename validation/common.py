@@ -146,7 +146,7 @@ def write_results(path: Path, data: dict) -> Path:
 def free_fall_time(case_path: Path, overrides: dict) -> float:
     """t_ff of a case after overrides, without building particles."""
     from rbcsph.config.case import load_case
-    from rbcsph.fluids.model import build_fluid
+    from rbcsph.build.fluid import build_fluid
     from rbcsph.config.runtime import current_settings, init_taichi
 
     if current_settings() is None:  # EOS set-up (e.g. the stiffened gas) runs kernels

@@ -88,20 +88,17 @@ def current_settings() -> RuntimeSettings | None:
 
 
 #: Below this many particles the particle loops run serially whatever the thread count:
-#: a parallel loop pays the thread pool's dispatch, and at 20k particles one thread was
-#: faster than two (3.65 against 3.26 M particle-steps/s), at 40k two were (4.07 against
-#: 3.31 M; docs/performance_history.md).
+#: a parallel loop pays the thread pool's dispatch, which two threads win back only
+#: between 20k and 40k particles (docs/performance.md, "How the design was reached").
 PARALLEL_MIN_PARTICLES = 30_000
 
 
 def serial_loops(count: int | None = None) -> bool:
     """Whether the particle loops over ``count`` particles should run serially in the
     calling thread: on the CPU with one thread, or with fewer than
-    PARALLEL_MIN_PARTICLES particles. A parallel loop costs ~0.1 ms of thread-pool
-    dispatch even for one worker (measured: 114-138 us for 1000 elements against 14 us
-    serialized), ~1 ms per step over the step's loops: 15 % of a step at 10k particles.
-    Results agree with the parallel loops to round-off, not bitwise: LLVM compiles the
-    serial loops differently (docs/performance_history.md)."""
+    PARALLEL_MIN_PARTICLES particles: a parallel loop costs ~0.1 ms of thread-pool
+    dispatch even for one worker, ~1 ms per step over the step's loops. Results agree with the parallel loops to round-off, not bitwise: LLVM compiles the
+    serial loops differently (docs/performance.md, "Parallel loops: blocks of 512 and the thread pool")."""
     if _current is None or _current.arch != "cpu":
         return False
     return _current.threads == 1 or (count is not None and count < PARALLEL_MIN_PARTICLES)

@@ -1,4 +1,4 @@
-"""Least-squares fits e(rho, s) to CoolProp states: the thesis's procedure (physics.md §4.2).
+"""Least-squares fits e(rho, s) to CoolProp states: the thesis's procedure (docs/physics.md §4.2).
 
 The thesis (§3.2, eqs (3.6)-(3.7), Tables 3.2-3.3) sampled ~100 HEPAK states around
 T = 5 K, p = 1e5 Pa, fitted the specific energy as a quadratic in density and specific

@@ -1,10 +1,10 @@
-"""CoolProp property tables along an isobar p0: the helium EOS and transport (physics.md §4.3).
+"""CoolProp property tables along an isobar p0: the helium EOS and transport (docs/physics.md §4.3).
 
 CoolProp is called here, in Python, once per table (and the table is cached on disk),
 never inside a time step. Two uniform grids with the same node count:
 
 * in specific entropy s, for :class:`rbcsph.fluids.eos.TableLaw` (the isobar law of the
-  isobaric EOS, physics.md §4.3): node temperatures T_j = T(s_j, p0) by Newton on
+  isobaric EOS, docs/physics.md §4.3): node temperatures T_j = T(s_j, p0) by Newton on
   CoolProp's own s(T, p0) (CoolProp's PS flash returns T with errors up to ~1e-9 relative,
   which the slope-based c_p = T / (dT/ds) would amplify ~1e3-fold), with rho, c_p and the exact
   slopes dT/ds = T/c_p, d rho/ds = -rho alpha T / c_p. The law's enthalpy is the exact

@@ -1,4 +1,4 @@
-"""Transport properties mu(T) [Pa s] and lambda(T) [W/(m K)] (physics.md §4, last line).
+"""Transport properties mu(T) [Pa s] and lambda(T) [W/(m K)] (docs/physics.md §4.5).
 
 Constants or tables along the isobar p0 (CoolProp feeds the tables elsewhere). Both
 give ti.funcs ``viscosity(T)`` and ``conductivity(T)`` for the dissipative pair terms

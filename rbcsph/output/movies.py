@@ -9,8 +9,6 @@ latest frame every ``render.every`` outputs.
 from __future__ import annotations
 
 import errno
-import json
-import math
 import os
 from pathlib import Path
 
@@ -25,8 +23,9 @@ def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280,
     """Render every ``every``-th particle frame of a run into ``out_dir/frames``.
 
     Writes ``frames/{field}_{k:05d}.png`` (k: the particle frame number). The
-    temperature range is the case's plates, Ra comes from ``summary.json``
-    (else the case), the speed range is the maximum speed over all frames
+    temperature range is the plates', the cell and Ra come from the run's
+    ``run.json`` (:class:`rbcsph.run.description.RunDescription`), the speed range
+    is the maximum speed over all frames
     rounded up by :func:`nice_ceiling`. ``movie`` also assembles the PNGs into
     animations at ``fps`` frames per second, one per field: ".gif" or ".mp4"
     gives ``out_dir/{field}.gif``; a file name (relative to the current
@@ -34,8 +33,8 @@ def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280,
     several. mp4 needs imageio-ffmpeg. ``options`` go to :func:`render_frame`.
     Returns the PNG paths, then the movie paths.
     """
-    from rbcsph.config.case import load_case
     from rbcsph.output.vtu import read_frames
+    from rbcsph.run.description import RunDescription
 
     out_dir = Path(out_dir)
     if every < 1:
@@ -48,42 +47,21 @@ def render_run(out_dir, fields=("temperature", "velocity"), every=1, size=(1280,
         raise FileNotFoundError(errno.ENOENT, "no particle frames", str(out_dir / "particles.pvd"))
     movies = _movie_paths(out_dir, movie, fields) if movie else {}
     check_rendering()
-    case = load_case(out_dir / "case.resolved.toml")
-    c = case.cell
-    widths = (c.aspect_ratio * c.height,) + ((c.depth_ratio * c.height,) if case.dim == 3 else ())
+    d = RunDescription.read(out_dir)
     speed = None
     if "velocity" in fields:  # one range for the whole run, rounded up to round ticks
         speed = nice_ceiling(max(float(np.max(f.load()["speed"], initial=0.0)) for f in frames))
-    rayleigh = _rayleigh(out_dir, case)
     written = {field: [] for field in fields}
     for frame in frames[::every]:
         data = frame.load()
         for field in fields:
             path = out_dir / "frames" / f"{field}_{frame.index:05d}.png"
-            render_frame(data, field, case.plates.t_cold, case.plates.t_hot, frame.time, rayleigh, case.dim, c.height,
-                         widths, speed, size, path, periodic=c.sides == "periodic", **options)  # fmt: skip
+            render_frame(data, field, d.t_cold, d.t_hot, frame.time, d.rayleigh, d.dim, d.height, d.widths, speed,
+                         size, path, periodic=d.periodic, **options)  # fmt: skip
             written[field].append(path)
     for field, path in movies.items():
         write_movie(written[field], path, fps)
     return [p for field in fields for p in written[field]] + list(movies.values())
-
-
-def _rayleigh(out_dir: Path, case) -> float:
-    """Ra of the run: summary.json, else the case's input, else the fluid model (needs Taichi)."""
-    try:
-        value = json.loads((out_dir / "summary.json").read_text())["rayleigh"]
-        if value is not None and math.isfinite(value):
-            return float(value)
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    if case.fluid.rayleigh is not None:
-        return float(case.fluid.rayleigh)
-    from rbcsph.fluids.model import build_fluid
-    from rbcsph.config.runtime import current_settings, init_taichi
-
-    if current_settings() is None:  # never re-initialise a live runtime
-        init_taichi()
-    return build_fluid(case).rayleigh
 
 
 def _movie_paths(out_dir: Path, movie, fields) -> dict[str, Path]:
@@ -127,35 +105,29 @@ def write_movie(images, path, fps=10) -> Path:
 
 
 class LiveRenderer:
-    """Writer that renders the newest particle frame every ``every`` outputs.
+    """Scheduled action that renders the newest particle frame.
 
-    Must come after the :class:`rbcsph.output.vtu.ParticleWriter` in
-    ``simulation.writers``. The speed range of live frames is fixed in advance
+    Must run after the :class:`rbcsph.output.vtu.ParticleWriter` of the same output
+    (rbcsph.build.outputs schedules it so). The speed range of live frames is fixed in advance
     at 0.5 U_ff (rounded up), since the run's maximum is not known yet;
     ``python -m rbcsph render`` redraws with the run's own range.
     """
 
-    def __init__(self, every: int, fields=("temperature", "velocity"), size=(1280, 720)):
-        self.every = int(every)
+    def __init__(self, fields=("temperature", "velocity"), size=(1280, 720)):
         self.fields = tuple(fields)
         self.size = tuple(size)
-        self._calls = 0
 
     def __call__(self, simulation) -> list[Path]:
         from rbcsph.output.vtu import read_frames
 
-        self._calls += 1
-        if self.every < 1 or (self._calls - 1) % self.every:
-            return []
         check_rendering()
         frame = read_frames(simulation.output)[-1]
-        case, data = simulation.case, frame.load()
+        d, data = simulation.description, frame.load()
         speed = nice_ceiling(0.5 * simulation.fluid.free_fall_velocity) or None
         written = []
         for field in self.fields:
             path = simulation.output / "frames" / f"{field}_{frame.index:05d}.png"
-            render_frame(data, field, case.plates.t_cold, case.plates.t_hot, frame.time, simulation.fluid.rayleigh,
-                         case.dim, simulation.geometry.height, simulation.geometry.widths, speed, self.size, path,
-                         periodic=simulation.geometry.periodic, spacing=simulation.geometry.spacing)  # fmt: skip
+            render_frame(data, field, d.t_cold, d.t_hot, frame.time, d.rayleigh, d.dim, d.height, d.widths, speed,
+                         self.size, path, periodic=d.periodic, spacing=d.spacing)  # fmt: skip
             written.append(path)
         return written

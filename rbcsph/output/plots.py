@@ -1,6 +1,6 @@
 """Time series and profile figures of a run with matplotlib (Agg, no pyplot).
 
-``plot_run(out_dir)`` reads ``diagnostics.csv``, ``case.resolved.toml`` and
+``plot_run(out_dir)`` reads ``diagnostics.csv``, ``run.json`` and
 the last particle frame and writes, into ``out_dir``:
 
 * ``nusselt.png``: Nu at the bottom and top plates and the volume Nu against time;
@@ -109,21 +109,20 @@ def plot_run(out_dir) -> list[Path]:
     """
     import matplotlib
 
-    from rbcsph.config.case import load_case
     from rbcsph.output.vtu import read_frames
+    from rbcsph.run.description import RunDescription
 
     out_dir = Path(out_dir)
-    case = load_case(out_dir / "case.resolved.toml")
+    d = RunDescription.read(out_dir)
     series = read_diagnostics(out_dir / DIAGNOSTICS) if (out_dir / DIAGNOSTICS).exists() else {}
     frames = read_frames(out_dir)
     written = []
     with matplotlib.rc_context(STYLE):  # restored on exit: no global style change
         if series and len(series["time"]) > 0:
             written.append(plot_nusselt(series, out_dir / "nusselt.png"))
-            written.append(plot_kinetic_energy(series, out_dir / "kinetic_energy.png", case.dim))
+            written.append(plot_kinetic_energy(series, out_dir / "kinetic_energy.png", d.dim))
         if frames:
-            bins = max(4, min(case.resolution.particles_per_height, 64))
-            written.append(plot_temperature_profile(frames[-1], out_dir / "temperature_profile.png",
-                                                    case.plates.t_hot, case.plates.t_cold, case.cell.height,
-                                                    case.dim, bins))  # fmt: skip
+            bins = max(4, min(d.particles_per_height, 64))
+            written.append(plot_temperature_profile(frames[-1], out_dir / "temperature_profile.png", d.t_hot,
+                                                    d.t_cold, d.height, d.dim, bins))  # fmt: skip
     return written

@@ -156,8 +156,16 @@ def particle_mesh(state: dict, select: np.ndarray, time: float, plate=None) -> m
     return meshio.Mesh(points, cells, point_data=point_data, field_data={"TimeValue": np.array([float(time)])})
 
 
+def write_state_frame(solver, path) -> Path:
+    """Every particle of the solver's current state as one ``.vtu`` file (a failed run's last state)."""
+    state = {name: solver.get(name) for name in ParticleWriter.NAMES}
+    path = Path(path)
+    _write_vtu(path, particle_mesh(state, np.ones(state["kind"].size, dtype=bool), solver.time))
+    return path
+
+
 class ParticleWriter:
-    """Writes one particle frame per call (a ``Simulation.writers`` entry).
+    """Writes one particle frame per call (a scheduled action of a run).
 
     Parameters
     ----------
@@ -168,7 +176,8 @@ class ParticleWriter:
 
     Examples
     --------
-    >>> sim.writers.append(ParticleWriter(sim.output, sim.case.output.write_walls))  # doctest: +SKIP
+    >>> writer = ParticleWriter(sim.output, write_walls=True)
+    >>> writer(sim)  # doctest: +SKIP
     """
 
     NAMES = ("position", "velocity", "density", "pressure", "temperature", "entropy", "mass", "kind", "identity")

@@ -1,4 +1,4 @@
-"""Convection diagnostics from the solver state (physics.md §7).
+"""Convection diagnostics from the solver state (docs/physics.md §7).
 
 All reductions are NumPy sums over arrays in a fixed particle order, so a
 record is bitwise reproducible for the same state.

@@ -9,12 +9,26 @@ a traceback.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from rbcsph.sph.particles import FLUID
 
 #: Mach number above which the weakly compressible model is no longer trusted.
 MACH_LIMIT = 0.3
+
+
+@dataclass(frozen=True)
+class HealthSettings:
+    """What the checks need to know of the numerics: a fixed time step [s] (or None) and the
+    CFL number (for the hint), whether the wall surface barrier is on, and what an
+    escaped particle does ("fail" or "warn")."""
+
+    fixed_dt: float | None
+    cfl: float
+    surface_barrier: bool
+    on_escape: str
 
 
 class RunFailure(RuntimeError):
@@ -35,11 +49,11 @@ def _where(solver, index: int) -> str:
 
 def _time_step_hint(simulation) -> str:
     """A fixed dt above the adaptive limit is the first suspect."""
-    fixed = simulation.case.numerics.dt
+    fixed = simulation.health.fixed_dt
     if fixed is None:
         return ""
     e = simulation.solver.integrator.extrema()
-    acoustic = simulation.case.numerics.cfl * simulation.smoothing_length / max(
+    acoustic = simulation.health.cfl * simulation.solver.settings.smoothing_length / max(
         e["max_sound_speed"] + e["max_speed"], 1e-300
     )
     if fixed > acoustic:
@@ -67,8 +81,7 @@ def escape_message(simulation) -> str | None:
     if not escaped.any():
         return None
     index = int(np.flatnonzero(escaped)[0])
-    n = simulation.case.numerics
-    barrier = ("raise numerics.surface_barrier_range or numerics.lennard_jones_strength" if n.lennard_jones
+    barrier = ("raise numerics.surface_barrier_range or numerics.lennard_jones_strength" if simulation.health.surface_barrier
                else "switch on numerics.lennard_jones (the wall surface barrier)")  # fmt: skip
     return (f"{np.count_nonzero(escaped)} fluid particles left the cell ({_where(s, index)}). "
             f"Likely cause: the walls are too weak for the flow: raise the sound speed or {barrier}.")
@@ -110,7 +123,7 @@ def _check(simulation) -> None:
         raise RunFailure("temperature", f"temperature {temperature[index]:.6g} K is outside the EOS range "
                          f"({low:.6g}, {high:.6g}) K ({_where(s, index)}). Likely cause: the time step is too "
                          f"large for conduction (numerics.heat_number) or a plate temperature outside the model.")  # fmt: skip
-    if simulation.case.run.on_escape == "fail":
+    if simulation.health.on_escape == "fail":
         check_escapes(simulation)
     speed = np.linalg.norm(p.get("velocity")[fluid], axis=1)
     mach = speed / np.maximum(p.get("sound_speed")[fluid], 1e-300)

@@ -1,4 +1,4 @@
-"""The Rayleigh-Benard cell: fluid lattice, plates and side walls (physics.md §5).
+"""The Rayleigh-Benard cell: fluid lattice, plates and side walls (docs/physics.md §5).
 
 Fluid fills [0, W] x [0, L] (x [0, D] in 3-D), gravity along -z (the last
 axis). The plates are layers of fixed particles below z = 0 (T_hot) and above
@@ -79,6 +79,15 @@ class CellGeometry:
         corner = [self.widths[d] + (0.0 if self.periodic else margin[d]) for d in range(self.dim - 1)]
         return (*corner, self.height + margin[-1])
 
+    def wall_surfaces(self) -> tuple:
+        """(axis, coordinate, side) of the plates' and side walls' surfaces (side +1: the
+        fluid lies at larger coordinates)."""
+        surfaces = [(self.dim - 1, 0.0, 1.0), (self.dim - 1, self.height, -1.0)]
+        if not self.periodic:
+            for d, width in enumerate(self.widths):
+                surfaces += [(d, 0.0, 1.0), (d, float(width), -1.0)]
+        return tuple(surfaces)
+
 
 def make_geometry(dim, height, aspect_ratios, periodic, particles_per_height, lattice, support, wall_layers=0):
     """Lay a lattice of mean spacing L / particles_per_height into the cell.
@@ -132,7 +141,7 @@ def lattice_points(geometry: CellGeometry):
     wall : dict of arrays ``wall_axis``, ``wall_surface``, ``wall_side``: for each
         wall particle the wall it belongs to (normal axis, surface coordinate,
         +1 if the fluid is on the positive side), for the image factor of
-        :meth:`rbcsph.physics.passes.Physics.wall_factor`; zeros for fluid particles.
+        :meth:`rbcsph.physics.pair_terms.PairTerms.wall_factor`; zeros for fluid particles.
     """
     dim = geometry.dim
     spacings = np.asarray(geometry.spacings)

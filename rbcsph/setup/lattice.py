@@ -3,7 +3,7 @@
 The lattice matters for accuracy: on a square lattice the fourth moment of
 the kernel gradient is anisotropic, and the central-force viscosity of a shear
 wave along an axis comes out at 0.88 of the input at h/dr = 1.5 (0.96 at 2.0;
-physics.md §3). The hexagonal lattice in 2-D has isotropic fourth-rank lattice
+docs/method.md §1). The hexagonal lattice in 2-D has isotropic fourth-rank lattice
 sums, which puts the same moment within 1 % for h/dr >= 1.3; in 3-D the
 body-centred cubic lattice is within 1.5 % at h/dr = 1.5 (simple cubic: 0.93).
 ``dr`` is always the mean spacing, (volume per particle)^(1/d).

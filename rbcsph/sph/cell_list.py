@@ -4,7 +4,7 @@ Particles are binned into cells of edge >= the kernel support (>= support/k
 along x, see below) with a counting sort (count, exclusive prefix sum,
 scatter) and the particle arrays are then permuted into cell order, so that the particles of cell c are the contiguous
 index range [start[c], start[c+1]). Cell ids are row-major with x fastest, so
-the x-neighbouring cells of a row form one contiguous range (performance.md
+the x-neighbouring cells of a row form one contiguous range (docs/performance.md, "Cell order and contiguous row ranges")   [and delete the continuation "A.3, E.3)." at the start of the next line]
 A.3, E.3). Cells are a fraction 1/k of the support along x (x_subdivision),
 which narrows each row range from 3 to (2k+1)/k supports. There is no
 per-particle neighbour capacity that could overflow.
@@ -14,12 +14,12 @@ The passes visit pairs in one of two ways: gather (``for_each_neighbour``,
 is evaluated twice, once from each side, and the loop over particles can run in
 parallel without atomics), or once (``for_each_pair_once``: each pair from the
 particle that has the other in the forward half of its stencil, both particles
-written; in parallel only through ``for_each_particle_in_stripes``). Once is about
-1.3x faster per pass.
+written; in parallel only through ``for_each_particle_in_stripes``), which halves
+the pair evaluations.
 
 The sort runs serially in one kernel: it costs well under a millisecond at
 80k particles and keeps the order inside a cell, hence every pair sum,
-independent of the thread count (performance.md A.2.3). (With one thread every
+independent of the thread count (docs/performance.md, "Atomics and a serial cell sort"). (With one thread every
 loop is serialized and compiled differently: equal to round-off, not bitwise.)
 """
 
@@ -38,7 +38,7 @@ def particle_index(i):
     return i
 
 
-#: Default CellList x_subdivision (measured in docs/performance_history.md).
+#: Default CellList x_subdivision (measured in docs/performance.md, "How the design was reached").
 X_SUBDIVISION = 4
 
 #: Pairs-once passes run in stripes of cell layers along the last axis, half of
@@ -191,6 +191,10 @@ class CellList:
         self._bin(particles.position)
         particles.permute(self.order)
 
+    def rebin(self, particles) -> None:
+        """Bin ``particles`` without permuting them (a checkpoint's, already in its own order)."""
+        self._bin(particles.position)
+
     # -- pairs-once passes in stripes ---------------------------------------------------
     @ti.func
     def stripe_cells(self, stripe):
@@ -311,8 +315,8 @@ class CellList:
 
         Without the support test, a branch-free ``pair`` lets LLVM vectorise the
         inner loop: about 3x fewer pairs are inside the support than in the
-        stencil, but an unpredictable branch per candidate costs more (the
-        rates pass ran ~1.6x faster this way at 80k particles).
+        stencil, but an unpredictable branch per candidate costs more
+        (docs/performance.md, "Vectorisation of the pair loops").
         """
         self._for_each(i, position, pair, acc, True, pad, load)
 
@@ -452,127 +456,3 @@ class CellList:
         row[0] = first
         cell = self.linear_index(row)
         return self.start[cell], self.start[cell + count], self.start[cell - first + nx], image
-
-    # -- inspection (tests, benchmarks) ---------------------------------------------
-    @ti.func
-    def _collect_pair(self, i, j, r_ij, r2, acc: ti.template()):
-        acc[0] += 1.0
-        acc[1] += ti.cast(j, ti.f64)
-        acc[2] += ti.cast(j, ti.f64) * ti.cast(j, ti.f64)
-
-    @ti.kernel
-    def _signatures(self, position: ti.template(), out: ti.types.ndarray()):
-        for i in range(self.capacity):
-            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
-            self.for_each_neighbour(i, position, self._collect_pair, acc)
-            for k in ti.static(range(3)):
-                out[i, k] = acc[k]
-
-    def neighbour_signatures(self, particles) -> np.ndarray:
-        """Per particle (count, sum of j, sum of j^2) over the neighbours that
-        :meth:`for_each_neighbour` visits (self included): a cheap exact
-        fingerprint of each neighbour set, for verification against brute force.
-        """
-        out = np.zeros((self.capacity, 3), dtype=np.float64)
-        self._signatures(particles.position, out)
-        return out
-
-    @ti.func
-    def _collect_candidate(self, i, j, r_ij, r2, acc: ti.template()):
-        inside = ti.select(r2 < self.support * self.support, 1.0, 0.0)
-        acc[0] += inside
-        acc[1] += inside * ti.cast(j, ti.f64)
-        acc[2] += inside * ti.cast(j, ti.f64) * ti.cast(j, ti.f64)
-
-    @ti.kernel
-    def _candidate_signatures(self, position: ti.template(), out: ti.types.ndarray(), pad: ti.template()):
-        for i in range(self.capacity):
-            acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
-            self.for_each_candidate(i, position, self._collect_candidate, acc, pad)
-            for k in ti.static(range(3)):
-                out[i, k] = acc[k]
-
-    def candidate_signatures(self, particles, pad: int = 1) -> np.ndarray:
-        """:meth:`neighbour_signatures` through :meth:`for_each_candidate` (scans
-        padded to multiples of ``pad``), with a branch-free support test in the pair."""
-        out = np.zeros((self.capacity, 3), dtype=np.float64)
-        self._candidate_signatures(particles.position, out, pad)
-        return out
-
-    @ti.func
-    def _signature_visit(self, i, stencil, context: ti.template()):
-        position, own, partner, every, pad = ti.static(context)
-        acc = ti.Vector([0.0, 0.0, 0.0], ti.f64)
-        if ti.static(every):
-            self.for_each_pair_once(i, stencil, position, self._collect_candidate, acc, partner, True, pad)
-        else:
-            self.for_each_pair_once(i, stencil, position, self._collect_pair, acc, partner)
-        for k in ti.static(range(3)):
-            own[k][i] = acc[k]
-
-    @ti.func
-    def _signature_finish(self, i, context: ti.template()):
-        own, partner = ti.static(context[1:3])
-        for k in ti.static(range(3)):
-            own[k][i] += partner[k][i]  # once, with the sums complete, or the signature is wrong
-            partner[k][i] = 0.0
-
-    @ti.kernel
-    def _pair_once_signatures(self, context: ti.template(), phase: ti.i32):
-        self.for_each_particle_in_stripes(self._signature_visit, self._signature_finish, context, phase)
-
-    def pair_once_signatures(self, particles, every: bool = False, pad: int = 1) -> np.ndarray:
-        """:meth:`neighbour_signatures` through :meth:`for_each_pair_once` in stripes
-        (:meth:`for_each_particle_in_stripes`): i's side of the pairs visited, plus the
-        partners' sides added by the stripes' ``finish``; the self pair is not visited,
-        so a neighbour signature is this plus (1, i, i^2)."""
-        if not hasattr(self, "_signature_fields"):  # allocated once: new fields would recompile the kernel
-            self._signature_fields = tuple(tuple(ti.field(ti.f64, self.capacity) for _ in range(3)) for _ in range(2))
-        own, partner = self._signature_fields
-        for field in partner:  # own is assigned by the visit; the finish adds the partners' sides
-            field.fill(0.0)
-        for phase in range(self.phases):
-            self._pair_once_signatures((particles.position, own, partner, bool(every), int(pad)), phase)
-        return np.stack([o.to_numpy() for o in own], axis=1)
-
-    def neighbour_counts(self, particles) -> np.ndarray:
-        """Number of particles within the support of each particle (self included)."""
-        return self.neighbour_signatures(particles)[:, 0].astype(np.int64)
-
-    @ti.kernel
-    def _list(self, position: ti.template(), table: ti.types.ndarray(), counts: ti.types.ndarray()):
-        for i in range(self.capacity):
-            xi = position[i]
-            n = 0
-            ci = self.cell_coordinates(xi)
-            # Straightforward cell-by-cell scan, independent of the row-range logic above.
-            for offset in ti.grouped(ti.ndrange(*self._cell_reach)):
-                c = ci + offset
-                valid = True
-                for d in ti.static(range(self.dim)):
-                    if ti.static(self.periodic[d]):
-                        c[d] = (c[d] + self.cells[d]) % self.cells[d]
-                    elif c[d] < 0 or c[d] >= self.cells[d]:
-                        valid = False
-                if valid:
-                    cell = self.linear_index(c)
-                    for j in range(self.start[cell], self.start[cell + 1]):
-                        r_ij = self.minimum_image(xi - position[j])
-                        if r_ij.norm_sqr() < self.support * self.support:
-                            if n < table.shape[1]:
-                                table[i, n] = j
-                            n += 1
-            counts[i] = n
-
-    def neighbour_table(self, particles, max_neighbours: int):
-        """Explicit neighbour lists from a plain 3^d-cell scan, for verification.
-
-        Returns (counts, table) with table[i, :counts[i]] the neighbours of i;
-        raises if a particle has more than ``max_neighbours``.
-        """
-        table = np.full((self.capacity, max_neighbours), -1, dtype=np.int32)
-        counts = np.zeros(self.capacity, dtype=np.int32)
-        self._list(particles.position, table, counts)
-        if counts.max() > max_neighbours:
-            raise ValueError(f"a particle has {counts.max()} neighbours > max_neighbours={max_neighbours}")
-        return counts, table

@@ -1,9 +1,9 @@
 """Velocity Verlet (kick-drift-kick) for positions, velocities and entropies,
-and the adaptive time step of physics.md §6.
+and the adaptive time step of docs/physics.md §6.
 
 The Lagrangian entropy S is kicked in half steps like the velocity; density is
 never integrated but recomputed by summation after the drift, which keeps the
-reversible part symplectic (physics.md §2).
+reversible part symplectic (docs/physics.md §2).
 
 The dissipative rates depend on v and S, which at the force evaluation are
 only known at the half step. Evaluating them there makes the scheme first
@@ -28,11 +28,11 @@ from rbcsph.config.runtime import serial_loops
 @dataclass(frozen=True)
 class TimeStepLimits:
     """Safety factors of dt = min(C_cfl h/(c + |v|max), C_visc h^2 rho/mu,
-    C_heat h^2 rho c_V/lambda, C_force sqrt(h/|a|max)) (physics.md §6).
+    C_heat h^2 rho c_V/lambda, C_force sqrt(h/|a|max)) (docs/physics.md §6).
 
     ``fixed_dt`` [s] overrides the adaptive step; ``max_dt`` [s] caps it.
 
-    The diffusive factors are below physics.md's "typical" 0.125 because they
+    The diffusive factors are below the 0.125 often used (docs/physics.md §6) because they
     were measured: with the predicted rates (module docstring) a randomly
     disturbed box is unstable above C_visc ~ 0.07 (2-D, hexagonal) and
     C_heat ~ 0.13 (3-D, bcc); the central-force viscosity with its 2(d+2)
@@ -117,7 +117,7 @@ class VelocityVerlet:
     def _reduce_extrema(self) -> ti.types.vector(6, float):
         # Extrema per block of particles, then over the blocks: max/min are exact
         # and order independent, so dt is reproducible, and no particle pays an
-        # atomic compare-exchange (5 per particle cost ~2.5 ms at 80k particles).
+        # atomic compare-exchange (docs/performance.md, "Atomic `+=`, `atomic_max` and `atomic_min`").
         # Speeds and accelerations are compared squared; the sqrt of the maximum
         # is the maximum of the sqrts (sqrt is monotonic and correctly rounded).
         p = self.particles

@@ -1,4 +1,4 @@
-"""The SPH smoothing kernel: Wendland C2 with support 2h (physics.md §1).
+"""The SPH smoothing kernel: Wendland C2 with support 2h (docs/physics.md §1).
 
     W(r) = alpha_d / h^d (1 - q/2)^4 (1 + 2q),   q = r/h <= 2,
     alpha_d = 3/4, 7/(4 pi), 21/(16 pi)  for d = 1, 2, 3.

@@ -1,9 +1,9 @@
 """Per-particle state in Taichi fields, with one registry driving allocation,
-reordering and NumPy export (physics.md §1).
+reordering and NumPy export (docs/physics.md §1).
 
 Kinds: fluid particles move and carry the Lagrangian entropy S_a = m_a s_a.
 Wall particles are fixed; their density, pressure and temperature are set once
-(physics.md §5): an isothermal wall (plate) exchanges heat at its fixed
+(docs/physics.md §5): an isothermal wall (plate) exchanges heat at its fixed
 temperature, an adiabatic wall exchanges none.
 """
 
@@ -86,7 +86,7 @@ def storage_length(count: int) -> int:
     other, start 64 B x odd (f64) or 32 B x odd (i32) apart modulo 4 KiB. At equal
     offsets modulo 4 KiB (N = 256 000: 2 048 000 B = 500 pages) the 16 streams of a
     pair scan share one L1 set and alias in the load-store unit: the 3-D step took
-    1.29x as long there (docs/performance_history.md)."""
+    1.29x as long there (docs/performance.md, "Field layout and 4 KiB aliasing")."""
     length = -(-count // 8) * 8
     if (length // 8) % 2 == 0:
         length += 8
@@ -171,7 +171,7 @@ class ParticleSet:
         """Gather every moved field into the order ``new[k] = old[order[k]]``.
 
         Keeping particles in cell order makes neighbours near in memory; a
-        shuffled order is 2-3x slower (performance.md A.3).
+        shuffled order is 2-3x slower (docs/performance.md, "Cell order and contiguous row ranges").
         """
         ti.loop_config(serialize=self.serial_loops)
         for k in range(self.count):

@@ -19,7 +19,8 @@ from rbcsph.sph.integrator import TimeStepLimits, VelocityVerlet
 from rbcsph.sph.kernel import WendlandC2
 from rbcsph.sph.cell_list import CellList
 from rbcsph.sph.particles import ADIABATIC_WALL, FLUID, ISOTHERMAL_WALL, ParticleSet
-from rbcsph.physics.passes import Physics, PhysicsOptions
+from rbcsph.physics.options import PhysicsOptions
+from rbcsph.physics.passes import Physics
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class Solver:
         optional ``velocity`` (N, dim), ``kind`` (N,). Wall particles need
         ``density``, ``pressure`` and ``temperature`` (their fixed state) and
         may give ``wall_axis``, ``wall_surface``, ``wall_side`` (the wall image,
-        see :meth:`rbcsph.physics.passes.Physics.wall_factor`; default: none).
+        see :meth:`rbcsph.physics.pair_terms.PairTerms.wall_factor`; default: none).
     """
 
     def __init__(self, settings: SolverSettings, eos, transport, particles: dict):

@@ -1,4 +1,4 @@
-"""Equations of state in (density, specific entropy) (physics.md §4).
+"""Equations of state in (density, specific entropy) (docs/physics.md §4).
 
 Importing this package allocates nothing; objects allocate their tables in ``__init__``.
 

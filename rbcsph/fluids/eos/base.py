@@ -1,4 +1,4 @@
-"""Common interface of the equations of state (physics.md §4).
+"""Common interface of the equations of state (docs/physics.md §4).
 
 Every EOS gives, in Taichi scope, the thermodynamics of a fluid as functions of the
 pair the entropic SPH evolves: density rho [kg/m^3] and *specific* entropy

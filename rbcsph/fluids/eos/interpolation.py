@@ -1,6 +1,6 @@
 """Interpolation on tables: NumPy set-up helpers and a Taichi cubic Hermite table.
 
-Used by :class:`rbcsph.fluids.eos.TableLaw` (physics.md §4.3, the isobar rho_th(s), T_th(s),
+Used by :class:`rbcsph.fluids.eos.TableLaw` (docs/physics.md §4.3, the isobar rho_th(s), T_th(s),
 h_th(s)) and by :class:`rbcsph.fluids.transport.TabulatedTransport`.
 
 The NumPy helpers run once at set-up: 4-point (local cubic) Lagrange resampling, a

@@ -1,4 +1,4 @@
-"""Isobaric EOS with an artificial sound speed (physics.md §4.3).
+"""Isobaric EOS with an artificial sound speed (docs/physics.md §4.3).
 
 The real fluid along the isobar p0 is a *law* of the specific entropy: rho_th(s),
 T_th(s) and h_th(s) with dh_th/ds = T_th exactly. Off the isobar the artificial sound
@@ -98,7 +98,7 @@ class IsobarLaw:
 
 @ti.data_oriented
 class LinearLaw(IsobarLaw):
-    """Boussinesq limit: constant c_p, density linear in T (physics.md §4.3).
+    """Boussinesq limit: constant c_p, density linear in T (docs/physics.md §4.3).
 
     T_th = T0 exp(s/c_p), rho_th = rho0 (1 - alpha (T_th - T0)), h_th = c_p (T_th - T0),
     so s = 0 at T0 and rho_th > 0 bounds the valid entropy range.

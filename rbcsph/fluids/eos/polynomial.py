@@ -1,4 +1,4 @@
-"""Polynomial fits e(rho, s), thesis eqs (3.6)-(3.7) and Table 3.2 (physics.md §4.2).
+"""Polynomial fits e(rho, s), thesis eqs (3.6)-(3.7) and Table 3.2 (docs/physics.md §4.2).
 
 e(rho, s) = sum_{i+j <= order} c_ij rho^i s^j with specific e [J/kg] and s [J/(kg K)].
 The thesis's quadratic is the order-2 case; a cubic (``--order 3``) is the same class.
@@ -40,7 +40,7 @@ def _ipow(x, n: ti.template()):
 
 @ti.data_oriented
 class PolynomialFit(EquationOfState):
-    """EOS from a polynomial e(rho, s) = sum c_ij rho^i s^j (physics.md §4.2).
+    """EOS from a polynomial e(rho, s) = sum c_ij rho^i s^j (docs/physics.md §4.2).
 
     T = de/ds, p = rho^2 de/drho, c^2 = dp/drho = 2 rho e_rho + rho^2 e_rhorho,
     c_V = T / (d^2e/ds^2).

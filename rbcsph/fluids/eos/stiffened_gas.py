@@ -1,4 +1,4 @@
-"""Stiffened gas, thesis eqs (3.1)-(3.5), written with specific entropy (physics.md §4.1).
+"""Stiffened gas, thesis eqs (3.1)-(3.5), written with specific entropy (docs/physics.md §4.1).
 
 The thesis writes (3.1) with the entropy *density* (per volume), so its exponent is
 s/(c_V rho); with the specific entropy s used here the exponent is s/c_V.

@@ -1,4 +1,4 @@
-"""Tabulated isobar law for :class:`rbcsph.fluids.eos.IsobaricEOS` (physics.md §4.3).
+"""Tabulated isobar law for :class:`rbcsph.fluids.eos.IsobaricEOS` (docs/physics.md §4.3).
 
 The isobar is stored on a uniform grid in s (O(1) lookup in a ti.func) as cubic
 Hermite pieces chosen to be thermodynamically consistent:

@@ -1,0 +1,96 @@
+"""What a run does besides stepping, and when: callbacks with a schedule.
+
+A :class:`Scheduled` pairs an action ``action(simulation)`` with a schedule:
+:class:`EverySteps` (every n steps) or :class:`EveryTime` (every n-th multiple of
+an output interval of simulated time). The builder installs them from the
+case's ``[output]`` and ``[render]`` tables (:func:`rbcsph.build.outputs.schedules`);
+:class:`Schedules` runs them in their order after every step, and all at the
+start of a fresh run. A resumed run takes its phase from the solver's step and
+time, so frames, renders and checkpoints continue their series.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+#: Relative tolerance of "simulated time reached an output time" (round-off of summed steps).
+TIME_TOLERANCE = 1e-12
+
+
+@dataclass
+class EverySteps:
+    """Due at every step that is a multiple of ``steps``."""
+
+    steps: int
+
+    def start(self, step: int, time: float) -> None:
+        pass
+
+    def due(self, step: int, time: float) -> bool:
+        return step % self.steps == 0
+
+
+@dataclass
+class EveryTime:
+    """Due at the output times k * ``interval`` [s] with k a multiple of ``every``.
+
+    ``index`` is the number k of the last output time passed; :meth:`start` sets it
+    from the current time, so that a resumed run keeps the series' phase.
+    """
+
+    interval: float
+    every: int = 1
+    index: int = field(default=0, init=False)
+
+    def start(self, step: int, time: float) -> None:
+        self.index = math.floor(time / self.interval + 1e-9)
+
+    def due(self, step: int, time: float) -> bool:
+        if time < (self.index + 1) * self.interval * (1 - TIME_TOLERANCE):
+            return False
+        self.index += 1
+        return self.index % self.every == 0
+
+
+@dataclass
+class Scheduled:
+    """``action(simulation)`` on ``schedule``; ``name`` for reports."""
+
+    name: str
+    schedule: EverySteps | EveryTime
+    action: object
+
+    def __repr__(self):
+        return f"Scheduled({self.name!r}, {self.schedule})"
+
+
+class Schedules:
+    """The run's scheduled actions, in the order they run at a step where several are due."""
+
+    def __init__(self, entries=()):
+        self.entries = list(entries)
+
+    def __iter__(self):
+        return iter(self.entries)
+
+    def __repr__(self):
+        return f"Schedules({[e.name for e in self.entries]})"
+
+    def add(self, entry: Scheduled) -> None:
+        self.entries.append(entry)
+
+    def start(self, step: int, time: float) -> None:
+        for entry in self.entries:
+            entry.schedule.start(step, time)
+
+    def run_all(self, simulation) -> None:
+        """Every action, whatever its schedule (the initial state of a fresh run)."""
+        for entry in self.entries:
+            entry.action(simulation)
+
+    def after_step(self, simulation) -> None:
+        s = simulation.solver
+        for entry in self.entries:
+            if entry.schedule.due(s.step_count, s.time):
+                entry.action(simulation)
