@@ -65,7 +65,13 @@ def worker(args) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from throughput import build_solver
 
-    runtimes = [importlib.import_module(f"{name}.runtime") for name in NAMES]
+    def runtime(name):  # the package layout, or the flat one of earlier revisions
+        try:
+            return importlib.import_module(f"{name}.config.runtime")
+        except ModuleNotFoundError:
+            return importlib.import_module(f"{name}.runtime")
+
+    runtimes = [runtime(name) for name in NAMES]
     settings = runtimes[0].init_taichi("cpu", args.precision, threads=args.threads)
     # One Taichi runtime for both versions: B's init_taichi would reset it (and A's fields). The
     # revisions compared are old ones too, so this sets the module state every version has,

@@ -49,47 +49,73 @@ def lattice_cells(dim: int, count: int) -> tuple[int, ...]:
 PROFILES = ("bare", "defaults")
 
 
+#: Modules of the package layout and their names in the flat layout of earlier revisions.
+FLAT_LAYOUT = {"fluids.eos": "eos", "fluids.transport": "transport", "setup.boxes": "boxes", "setup.lattice": "geometry",
+               "physics.options": "physics", "sph.integrator": "integrator", "config.schema": "case",
+               "build.simulation": "simulation"}  # fmt: skip
+
+
+def package_module(package: str, name: str):
+    """A module of ``package`` by its path in the package layout, or in the flat one of
+    earlier revisions (ab_step.py compares across the two)."""
+    import importlib
+
+    try:
+        return importlib.import_module(f"{package}.{name}")
+    except ModuleNotFoundError:
+        return importlib.import_module(f"{package}.{FLAT_LAYOUT[name]}")
+
+
 def build_solver(dim: int, count: int, smoothing_ratio: float | None = None, profile: str = "bare",
                  package: str = "rbcsph"):  # fmt: skip
     """The benchmark box (Taichi already initialised); ``smoothing_ratio`` None: rbcsph's default h/dr.
     ``package``: the name rbcsph is imported under (ab_step.py loads two versions side by side)."""
-    import importlib
-
     import numpy as np
 
     def module(name):
-        return importlib.import_module(f"{package}.{name}")
+        return package_module(package, name)
 
-    eos = module("eos")
-    return module("boxes").periodic_box(
+    eos = module("fluids.eos")
+    return module("setup.boxes").periodic_box(
         eos.IsobaricEOS(
             eos.LinearLaw(density=1.0, expansion=0.02, heat_capacity=1.0, reference_temperature=1.0),
             pressure=1.0,
             sound_speed=1.0,
         ),
-        module("transport").ConstantTransport(0.01, 0.01),
+        module("fluids.transport").ConstantTransport(0.01, 0.01),
         lattice_cells(dim, count),
         spacing=1.0,
-        smoothing_ratio=module("geometry").default_smoothing_ratio(dim) if smoothing_ratio is None else smoothing_ratio,
+        smoothing_ratio=module("setup.lattice").default_smoothing_ratio(dim) if smoothing_ratio is None else smoothing_ratio,
         temperature=lambda x: 1.0 + 0.05 * np.sin(2 * np.pi * x[:, 0] / x[:, 0].max()),
         velocity=lambda x: 0.01 * np.random.default_rng(1).standard_normal(x.shape),
         jitter_fraction=0.2,
         seed=1,
-        physics=module("physics").PhysicsOptions(gravity=(0.0,) * dim, background_pressure=0.05,
-                                                 **profile_options(profile, package)),
-        time_step=module("integrator").TimeStepLimits(fixed_dt=0.05),
+        physics=physics_options(package, dim, background_pressure=0.05, **profile_options(profile, package)),
+        time_step=fixed_time_step(package, 0.05),
     )
+
+
+def physics_options(package: str, dim: int, **values):
+    """PhysicsOptions: the bare SPH terms plus ``values`` (the flat layout had defaults instead of ``bare``)."""
+    options = package_module(package, "physics.options").PhysicsOptions
+    return options.bare(dim, **values) if hasattr(options, "bare") else options(gravity=(0.0,) * dim, **values)
+
+
+def fixed_time_step(package: str, dt: float):
+    """TimeStepLimits with a fixed dt [s] (the factors: the case schema's defaults)."""
+    n = package_module(package, "config.schema").Numerics()
+    return package_module(package, "sph.integrator").TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number,
+                                                                    heat=n.heat_number, force=n.force_number,
+                                                                    fixed_dt=dt)  # fmt: skip
 
 
 def profile_options(profile: str, package: str = "rbcsph") -> dict:
     """PhysicsOptions of a PROFILES entry (spacing 1 m, c = 1 m/s)."""
-    import importlib
-
     if profile == "bare":
         return {}
-    if profile == "defaults":  # the case files' numerics defaults, as Simulation maps them
-        Numerics = importlib.import_module(f"{package}.case").Numerics
-        LENNARD_JONES_STRENGTH_OVER_C2 = importlib.import_module(f"{package}.simulation").LENNARD_JONES_STRENGTH_OVER_C2
+    if profile == "defaults":  # the case files' numerics defaults, as rbcsph.build maps them
+        Numerics = package_module(package, "config.schema").Numerics
+        LENNARD_JONES_STRENGTH_OVER_C2 = package_module(package, "build.simulation").LENNARD_JONES_STRENGTH_OVER_C2
 
         n = Numerics()
         return {"particle_spacing": 1.0, "artificial_pressure": n.artificial_pressure,

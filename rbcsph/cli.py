@@ -30,6 +30,7 @@ from pathlib import Path
 
 from rbcsph import __version__
 from rbcsph.config.case import CaseError, load_case
+from rbcsph.output.files import plain
 
 # rbcsph.fluids.model imports Taichi (whose banner goes to stdout): it is imported
 # only once a case loaded, and its FluidError is looked up in _fluid_error.
@@ -143,19 +144,6 @@ def _overrides(args) -> list[str]:
     return [*args.set, *extra]
 
 
-def _plain(value):
-    """JSON-safe copy: NumPy scalars to Python, NaN and inf to null."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _duration(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "n/a"
@@ -228,7 +216,8 @@ class _Signals:
 
 
 # -- commands -------------------------------------------------------------------------------
-def _run(args, resume: bool) -> int:
+def _simulation(args, resume: bool):
+    """The run to start or continue; a bad case or override fails before Taichi starts."""
     from rbcsph.output.files import CHECKPOINT
 
     overrides = _overrides(args)
@@ -236,24 +225,27 @@ def _run(args, resume: bool) -> int:
         directory = Path(args.resume)
         if not (directory / CHECKPOINT).is_file():
             raise UserError(f"{directory}: no {CHECKPOINT} to resume from")
-        load_case(directory / "case.resolved.toml", overrides)  # bad overrides fail before Taichi starts
+        load_case(directory / "case.resolved.toml", overrides)
         _init_taichi(args)
         from rbcsph.build import resume_simulation
 
         sim = resume_simulation(directory, overrides)
         print(f"resuming {directory} at step {sim.solver.step_count}, t = {sim.solver.time:.6g} s")
-    else:
-        case = load_case(args.case, overrides)
-        _init_taichi(args)
-        from rbcsph.build import build_simulation
+        return sim
+    case = load_case(args.case, overrides)
+    _init_taichi(args)
+    from rbcsph.build import build_simulation
 
-        sim = build_simulation(case, output=args.out)
+    return build_simulation(case, output=args.out)
+
+
+def _run(args, resume: bool) -> int:
+    sim = _simulation(args, resume)
     info = sim.info()
     for text in info["warnings"]:
         print(f"warning: {text}", file=sys.stderr)
     print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
           f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
-
     start_step = sim.solver.step_count
     progress = _Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
     started = time.perf_counter()
@@ -268,31 +260,32 @@ def _run(args, resume: bool) -> int:
     except Exception as exc:
         progress.close()
         log.debug("run failed", exc_info=True)
-        reason = f"{type(exc).__name__}: {exc}"
         # Simulation.run wrote summary.json (status, reason, failure frame) and kept
         # the last good checkpoint.
-        print(f"rbcsph: run failed: {reason}", file=sys.stderr)
+        print(f"rbcsph: run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         print(f"rbcsph: outputs up to the failure are in {sim.output}", file=sys.stderr)
         return 1
     progress.close()
-    wall = time.perf_counter() - started
-    steps = summary["steps"] - start_step
     if summary["status"] == "interrupted":
         print(f"interrupted at t = {summary['time']:.6g} s (step {summary['steps']}), "
               f"resume with: python -m rbcsph --resume {sim.output}", file=sys.stderr)
         return EXIT_SIGNAL[signals.received]
+    _report(summary, summary["steps"] - start_step, time.perf_counter() - started, progress.last)
+    print(f"outputs in {sim.output}")
+    return 0
+
+
+def _report(summary: dict, steps: int, wall: float, last: dict | None) -> None:
+    """The end of a completed run: speed and the mean Nusselt numbers (or the last row's)."""
     rate = steps * summary["particles"] / wall if wall > 0 else math.nan
     print(f"{summary['status']}: step {summary['steps']}, t = {summary['time']:.6g} / {summary['t_end']:g} s, "
           f"{steps} steps in {_duration(wall)} ({rate:.3g} particle-steps/s)")
     if summary.get("nusselt_bottom_mean") is not None:
         print(f"mean Nu (t >= {summary['average_window_start']:.4g} s): bottom {summary['nusselt_bottom_mean']:.4f}, "
               f"top {summary['nusselt_top_mean']:.4f}, volume {summary['nusselt_volume_mean']:.4f}")
-    elif progress.last is not None:
-        last = progress.last
+    elif last is not None:
         print(f"Nu at t = {last['time']:.4g} s (averaging window not reached): bottom {last['nusselt_bottom']:.4f}, "
               f"top {last['nusselt_top']:.4f}, volume {last['nusselt_volume']:.4f}")
-    print(f"outputs in {sim.output}")
-    return 0
 
 
 def _info(args) -> int:
@@ -302,7 +295,7 @@ def _info(args) -> int:
 
     info = build_simulation(case, write=False).info()
     if args.json:
-        print(json.dumps(_plain(info), indent=2, allow_nan=False))
+        print(json.dumps(plain(info, finite=True), indent=2, allow_nan=False))
         return 0
     rows = [
         ("case", f"{info['case']} ({info['dim']}-D, {'periodic' if info['periodic'] else 'walls'} sides)"),
@@ -348,7 +341,7 @@ def _fit_eos(args) -> int:
             raise UserError(f"{args.save}: cannot write: {exc.strerror or exc}") from None
         result["saved"] = str(args.save)
     if args.json:
-        print(json.dumps(_plain(result), indent=2, allow_nan=False))
+        print(json.dumps(plain(result, finite=True), indent=2, allow_nan=False))
     else:
         print(fit_eos.format_fit(result))
         if args.save:

@@ -9,6 +9,8 @@ import pytest
 
 from rbcsph.setup.boxes import periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
+from rbcsph.build.simulation import time_step_limits
+from rbcsph.config.schema import Numerics
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
@@ -32,7 +34,8 @@ def checkerboard_decay(conduction, steps=50):
         smoothing_ratio=SMOOTHING_RATIO,
         lattice="square",
         temperature=lambda x: 1.0 + AMPLITUDE * parity(x),
-        physics=PhysicsOptions(gravity=(0.0, 0.0), conduction=conduction),
+        physics=PhysicsOptions.bare(2, conduction=conduction),
+        time_step=time_step_limits(Numerics()),
     )
     mode = parity(solver.get("position"))
     amplitude = lambda: np.sum((solver.get("temperature") - 1.0) * mode) / mode.size

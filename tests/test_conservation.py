@@ -13,7 +13,8 @@ import pytest
 
 from rbcsph.setup.boxes import box_length, periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
-from rbcsph.sph.integrator import TimeStepLimits
+from rbcsph.build.simulation import time_step_limits
+from rbcsph.config.schema import Numerics
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport, TabulatedTransport
 
@@ -53,8 +54,8 @@ def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jit
         velocity=velocity,
         jitter_fraction=jitter,
         seed=seed,
-        physics=PhysicsOptions(
-            gravity=(0.0, 0.0),
+        physics=PhysicsOptions.bare(
+            2,
             viscosity=dissipation,
             conduction="pairwise" if dissipation else "off",
             background_pressure=0.05,
@@ -66,7 +67,7 @@ def disturbed_box(amplitude, dt=None, dissipation=True, pressure_force=True, jit
             lennard_jones_fluid=core,
             particle_spacing=1.0,
         ),
-        time_step=TimeStepLimits(fixed_dt=dt),
+        time_step=time_step_limits(Numerics(dt=dt)),
     )
 
 

@@ -37,12 +37,14 @@ def test_single_precision_box_runs():
         from rbcsph.setup.boxes import periodic_box
         from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
         from rbcsph.physics.options import PhysicsOptions
+        from rbcsph.build.simulation import time_step_limits
+        from rbcsph.config.schema import Numerics
         from rbcsph.fluids.transport import ConstantTransport
         eos = IsobaricEOS(LinearLaw(density=1.0, expansion=0.01, heat_capacity=1.0, reference_temperature=1.0),
                           pressure=1.0, sound_speed=1.0)
         solver = periodic_box(eos, ConstantTransport(0.02, 0.02), (16, 8), 1.0,
                               temperature=lambda x: 1.0 + 0.01 * np.sin(x[:, 0]),
-                              physics=PhysicsOptions(gravity=(0.0, 0.0)))
+                              physics=PhysicsOptions.bare(2), time_step=time_step_limits(Numerics()))
         before = solver.totals()
         solver.run(steps=50)
         after = solver.totals()

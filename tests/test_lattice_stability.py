@@ -12,6 +12,8 @@ import pytest
 from rbcsph.setup.boxes import periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.setup.lattice import default_smoothing_ratio
+from rbcsph.build.simulation import time_step_limits
+from rbcsph.config.schema import Numerics
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
@@ -31,7 +33,8 @@ def noise_growth(smoothing_ratio, background=0.25, duration=120.0):
         smoothing_ratio=smoothing_ratio,
         temperature=1.0,
         velocity=lambda x: 1e-6 * rng.standard_normal(x.shape),
-        physics=PhysicsOptions(gravity=(0.0, 0.0), background_pressure=background),
+        physics=PhysicsOptions.bare(2, background_pressure=background),
+        time_step=time_step_limits(Numerics()),
     )
     start = np.abs(solver.get("velocity")).max()
     solver.run(until=duration)

@@ -1,13 +1,11 @@
 """Particle frames: VTU round trip, PVD collections, resume, atomic writes."""
 
-import tomllib
 from pathlib import Path
 
 import meshio
 import numpy as np
 import pytest
 
-from rbcsph.config.case import case_from_dict
 from rbcsph.output.vtu import ParticleWriter, read_frames, read_pvd
 from rbcsph.sph.particles import FLUID
 from rbcsph.build import build_simulation
@@ -15,17 +13,8 @@ from rbcsph.build import build_simulation
 QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 
 
-def small_case(**sections):
-    data = tomllib.loads(QUICKSTART.read_text())
-    data["resolution"]["particles_per_height"] = 12
-    data.setdefault("initial", {})["settle_time"] = 0.5
-    for section, values in sections.items():
-        data.setdefault(section, {}).update(values)
-    return case_from_dict(data, source=str(QUICKSTART))
-
-
 @pytest.fixture(scope="module")
-def sim(tmp_path_factory):
+def sim(tmp_path_factory, small_case):
     return build_simulation(small_case(), output=tmp_path_factory.mktemp("run"), write=True)
 
 
@@ -148,7 +137,7 @@ def test_killed_write_leaves_valid_collection(sim, tmp_path, monkeypatch):
     assert no_temporaries(tmp_path)
 
 
-def test_a_run_writes_a_frame_at_each_output_time(tmp_path_factory):
+def test_a_run_writes_a_frame_at_each_output_time(tmp_path_factory, small_case):
     """The builder schedules the writer: a frame at t = 0 and one per output interval."""
     case = small_case(run={"max_steps": 12}, output={"interval": 1e-3, "diagnostics_every": 4})
     out = tmp_path_factory.mktemp("hooked")

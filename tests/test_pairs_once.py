@@ -20,7 +20,8 @@ import rbcsph.config.runtime
 from rbcsph.setup.boxes import periodic_box
 from rbcsph.config.case import load_case
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
-from rbcsph.sph.integrator import TimeStepLimits
+from rbcsph.build.simulation import time_step_limits
+from rbcsph.config.schema import Numerics
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.physics.passes import Physics
 from rbcsph.build import build_simulation
@@ -103,16 +104,16 @@ def box_3d():
     solver = periodic_box(
         eos,
         ConstantTransport(0.02, 0.02),
-        (9, 9, 9),  # 3 cells along y and z: the smallest periodic stencil
+        (10, 10, 10),  # 3 cells along y and z at the 3-D default h/dr: the smallest periodic stencil
         spacing=1.0,
         temperature=lambda x: 1.0 + 0.1 * np.sin(2 * np.pi * x[:, 0] / 12.0),
         velocity=lambda x: 0.05 * np.random.default_rng(2).standard_normal(x.shape),
         jitter_fraction=0.2,
         seed=4,
-        physics=PhysicsOptions(gravity=(0.0, 0.0, 0.0), background_pressure=-0.02, conduction="two_step",
+        physics=PhysicsOptions.bare(3, background_pressure=-0.02, conduction="two_step",
                                particle_spacing=1.0, artificial_pressure=0.2, lennard_jones_strength=0.025,
                                lennard_jones_radius=0.6, lennard_jones_fluid=True),
-        time_step=TimeStepLimits(fixed_dt=0.05),
+        time_step=time_step_limits(Numerics(dt=0.05)),
     )
     solver.run(steps=5)
     return solver

@@ -1,8 +1,6 @@
 """Off-screen frames, movies and run plots from a short run of a small cell."""
 
-import tomllib
 import warnings
-from pathlib import Path
 
 import imageio.v3 as iio
 import matplotlib
@@ -10,14 +8,12 @@ import numpy as np
 import pytest
 
 from rbcsph.output import render
-from rbcsph.config.case import case_from_dict
 from rbcsph.output.vtu import ParticleWriter, read_frames
 from rbcsph.output.plots import plot_kinetic_energy, plot_nusselt, plot_run
 from rbcsph.output.movies import render_run, write_movie
 from rbcsph.output.render import RenderError, check_rendering, render_frame
 from rbcsph.build import build_simulation
 
-QUICKSTART = Path(__file__).parents[1] / "cases" / "quickstart.toml"
 SIZE = (480, 270)
 HOT, COLD = (np.array(matplotlib.colormaps["coolwarm"](v)[:3]) * 255 for v in (1.0, 0.0))
 
@@ -31,17 +27,11 @@ def rendering():
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, small_case):
     """A run of 16 steps with a particle frame every 4 steps or so (5 frames) and diagnostics."""
-    data = tomllib.loads(QUICKSTART.read_text())
-    data["resolution"]["particles_per_height"] = 12
-    data.setdefault("initial", {})["settle_time"] = 0.5
-    data["run"]["max_steps"] = 16
-    data.setdefault("output", {}).update(interval=1e-3, diagnostics_every=2)
-    data["render"]["every"] = 0  # the live renderer is tested on its own below
-    case = case_from_dict(data, source=str(QUICKSTART))
     out = tmp_path_factory.mktemp("run")
-    sim = build_simulation(case, output=out, write=True)
+    sim = build_simulation(small_case(run={"max_steps": 16}, output={"interval": 1e-3, "diagnostics_every": 2}),
+                           output=out, write=True)  # fmt: skip
     sim.run()
     return sim, out
 

@@ -14,6 +14,8 @@ import pytest
 from rbcsph.setup.boxes import box_length, periodic_box
 from rbcsph.fluids.eos import IsobaricEOS, LinearLaw
 from rbcsph.setup.lattice import default_smoothing_ratio
+from rbcsph.build.simulation import time_step_limits
+from rbcsph.config.schema import Numerics
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.fluids.transport import ConstantTransport
 
@@ -48,7 +50,8 @@ def make_wave_box(dim, lattice, cells, smoothing_ratio=None):
         lattice=lattice,
         temperature=lambda x: 1.0 + TEMPERATURE_AMPLITUDE * np.sin(wavenumber * x[:, 0]),
         velocity=velocity,
-        physics=PhysicsOptions(gravity=(0.0,) * dim),
+        physics=PhysicsOptions.bare(dim),
+        time_step=time_step_limits(Numerics()),
     )
     return solver, wavenumber
 

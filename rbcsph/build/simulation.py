@@ -93,14 +93,14 @@ def solver_settings(case, geometry, fluid, reference_pressure: tuple) -> SolverS
     periodic = (geometry.periodic,) * (case.dim - 1) + (False,)
     smoothing_length = case.resolution.smoothing_ratio * geometry.spacing
     return SolverSettings(case.dim, smoothing_length, geometry.lower, geometry.upper, periodic,
-                          physics_options(case, geometry, fluid, reference_pressure), time_step_limits(case))  # fmt: skip
+                          physics_options(case, geometry, fluid, reference_pressure), time_step_limits(case.numerics))  # fmt: skip
 
 
 def physics_options(case, geometry, fluid, reference_pressure: tuple) -> PhysicsOptions:
     n, g = case.numerics, geometry
     return PhysicsOptions(gravity=(0.0,) * (case.dim - 1) + (-fluid.gravity,),
                           background_pressure=fluid.background_pressure,
-                          conduction=n.conduction, viscosity=n.viscosity,
+                          conduction=n.conduction, viscosity=n.viscosity, pressure_force=True,
                           wall_min_distance=0.25 * min(g.spacings),
                           reference_pressure=reference_pressure,
                           particle_spacing=g.spacing,
@@ -115,8 +115,9 @@ def physics_options(case, geometry, fluid, reference_pressure: tuple) -> Physics
                           side_wall_heat=n.side_wall_heat)  # fmt: skip
 
 
-def time_step_limits(case) -> TimeStepLimits:
-    n = case.numerics
+def time_step_limits(numerics) -> TimeStepLimits:
+    """The time-step factors of a case's ``[numerics]`` (``Numerics()``: the schema's defaults)."""
+    n = numerics
     return TimeStepLimits(cfl=n.cfl, viscous=n.viscous_number, heat=n.heat_number, force=n.force_number, fixed_dt=n.dt)
 
 

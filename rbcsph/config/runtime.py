@@ -97,17 +97,9 @@ def serial_loops(count: int | None = None) -> bool:
     """Whether the particle loops over ``count`` particles should run serially in the
     calling thread: on the CPU with one thread, or with fewer than
     PARALLEL_MIN_PARTICLES particles: a parallel loop costs ~0.1 ms of thread-pool
-    dispatch even for one worker, ~1 ms per step over the step's loops. Results agree with the parallel loops to round-off, not bitwise: LLVM compiles the
-    serial loops differently (docs/performance.md, "Parallel loops: blocks of 512 and the thread pool")."""
+    dispatch even for one worker, ~1 ms per step over the step's loops. Results agree
+    with the parallel loops to round-off, not bitwise: LLVM compiles the serial loops
+    differently (docs/performance.md, "Parallel loops: blocks of 512 and the thread pool")."""
     if _current is None or _current.arch != "cpu":
         return False
     return _current.threads == 1 or (count is not None and count < PARALLEL_MIN_PARTICLES)
-
-
-def float_dtype():
-    """NumPy dtype matching the Taichi default float of the live runtime."""
-    import numpy as np
-
-    if _current is None:
-        raise RuntimeError("call rbcsph.config.runtime.init_taichi() before building solvers")
-    return np.float64 if _current.precision == "f64" else np.float32

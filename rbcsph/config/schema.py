@@ -12,6 +12,8 @@ from typing import Annotated, Literal
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from rbcsph.setup.lattice import LATTICES
+
 class _Invalid(ValueError):
     """Raised by cross-field checks: a list of (dotted key, full message)."""
 
@@ -239,7 +241,7 @@ class Case(_Section):
         problems, lat = [], self.resolution.lattice
         if self.dim == 2 and self.cell.depth_ratio is not None:
             problems.append(("cell.depth_ratio", "cell.depth_ratio: only allowed with dim = 3"))
-        if lat != "auto" and lat not in {2: ("hexagonal", "square"), 3: ("bcc", "cubic")}[self.dim]:
+        if lat != "auto" and lat not in LATTICES[self.dim]:
             ok = "'hexagonal' or 'square'" if self.dim == 2 else "'bcc' or 'cubic'"
             problems.append(("resolution.lattice", f"resolution.lattice: {lat!r} is not a {self.dim}-D "
                              f"lattice (with dim = {self.dim} use 'auto', {ok})"))

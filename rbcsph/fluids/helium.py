@@ -317,12 +317,6 @@ class IsobarTables:
             self._transport = TabulatedTransport(self.temperature, v["viscosity"], v["conductivity"])
         return self._transport
 
-    def contrasts(self, t_hot: float, t_cold: float) -> dict:
-        """Property contrasts between the plates: {key: {"hot", "cold", "ratio"}} (hot / cold)."""
-        values = self.evaluate(np.array([t_hot, t_cold]))
-        return {k: {"hot": float(v[0]), "cold": float(v[1]), "ratio": float(v[0] / v[1])}
-                for k, v in values.items()}
-
 
 def _entropy_grid(state, pressure, temperature, on_temperature) -> tuple[np.ndarray, dict]:
     """Uniform s grid between the end entropies and the law's node data on it."""

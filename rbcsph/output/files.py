@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +23,17 @@ DIAGNOSTICS = "diagnostics.csv"
 SUMMARY = "summary.json"
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
+@contextmanager
+def atomic_path(path):
+    """A temporary file name beside ``path`` to write to; renamed onto ``path`` (after an
+    fsync) when the block succeeds, removed when it fails."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
     try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-            stream.flush()
+        yield Path(temporary)
+        with open(temporary, "rb") as stream:
             os.fsync(stream.fileno())
         os.chmod(temporary, 0o644)  # mkstemp creates 0600; outputs are for everyone to read
         os.replace(temporary, path)
@@ -37,19 +42,30 @@ def atomic_write_bytes(path, data: bytes) -> None:
         raise
 
 
+def atomic_write_bytes(path, data: bytes) -> None:
+    with atomic_path(path) as temporary:
+        temporary.write_bytes(data)
+
+
 def write_json(path, data: dict) -> None:
-    """Atomically write ``data`` as JSON (NumPy scalars converted; NaN kept as NaN)."""
-    atomic_write_bytes(path, json.dumps(data, indent=2, default=_plain).encode() + b"\n")
+    """Atomically write ``data`` as JSON (NumPy values converted; NaN kept as NaN)."""
+    atomic_write_bytes(path, json.dumps(plain(data), indent=2).encode() + b"\n")
 
 
-def _plain(value):
+def plain(value, finite: bool = False):
+    """A JSON-ready copy: NumPy scalars and arrays as Python numbers and lists, paths as
+    strings; with ``finite``, NaN and infinities as None (strict JSON)."""
+    if isinstance(value, dict):
+        return {str(k): plain(v, finite) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [plain(v, finite) for v in value]
     if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
+        value = value.item()
     if isinstance(value, Path):
         return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    if finite and isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def save_checkpoint(path, arrays: dict, metadata: dict) -> None:
@@ -57,7 +73,7 @@ def save_checkpoint(path, arrays: dict, metadata: dict) -> None:
     import io
 
     buffer = io.BytesIO()
-    np.savez(buffer, **arrays, __metadata__=np.frombuffer(json.dumps(metadata, default=_plain).encode(), np.uint8))
+    np.savez(buffer, **arrays, __metadata__=np.frombuffer(json.dumps(plain(metadata)).encode(), np.uint8))
     atomic_write_bytes(path, buffer.getvalue())
 
 

@@ -323,17 +323,7 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     velocity = np.asarray(frame_data["velocity"], dtype=float)
     width, depth = float(widths[0]), float(widths[1]) if dim == 3 else 0.0
     spacing = spacing or (height * width * (depth if dim == 3 else 1.0) / max(len(points), 1)) ** (1.0 / dim)
-    if field == "temperature":
-        clim = (float(t_cold), float(t_hot))
-    elif speed_range is None:
-        clim = (0.0, nice_ceiling(float(np.max(values, initial=0.0))))
-    elif np.ndim(speed_range) == 0:
-        clim = (0.0, float(speed_range) if speed_range > 0 else 1e-12)
-    else:
-        clim = (float(speed_range[0]), float(speed_range[1]))
-    if field == "velocity":  # readable ticks: 0.0 - 4.4 mm/s rather than 0.000000 - 0.004400 m/s
-        unit, scale = ("m/s", 1.0) if clim[1] >= 0.1 else ("mm/s", 1e3) if clim[1] >= 1e-4 else ("µm/s", 1e6)
-        values, clim, label = values * scale, (clim[0] * scale, clim[1] * scale), f"speed [{unit}]"
+    values, clim, label = _colour_range(field, values, label, t_cold, t_hot, speed_range)
     font, thickness = max(8, round(20 * size[1] / 720)), 0.03 * height
     bar = None
     if annotate:
@@ -343,15 +333,9 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
     axes, level = ((0, 1), 0.0) if dim == 2 else ((0, 2), 0.5 * depth)
     toward = 1.0 if dim == 2 else -1.0  # the camera side of the plane, so that x runs to the right
     plane = slice(None) if dim == 2 else np.abs(points[:, 1] - level) < spacing  # the mid-plane slab
-    uv, plane_values, plane_velocity = points[plane][:, axes], values[plane], velocity[plane]
-    arrow_uv = uv
-    if periodic:  # images of the particles near the sides fill the cell to its edges
-        left, right = np.flatnonzero(uv[:, 0] < 2 * spacing), np.flatnonzero(uv[:, 0] > width - 2 * spacing)
-        uv = np.concatenate([uv, uv[left] + [width, 0.0], uv[right] - [width, 0.0]])
-        plane_values = np.concatenate([plane_values, plane_values[left], plane_values[right]])
-    if style == "field":
-        extra_uv, extra_values = _walls(uv, plane_values, field, width, height, spacing, periodic, t_hot, t_cold)
-        uv, plane_values = np.concatenate([uv, extra_uv]), np.concatenate([plane_values, extra_values])
+    arrow_uv, plane_velocity = points[plane][:, axes], velocity[plane]
+    uv, plane_values = _filled_plane(arrow_uv, values[plane], field, width, height, spacing, periodic, style,
+                                     t_hot, t_cold)  # fmt: skip
     theme = pv.themes.DocumentTheme()  # a private theme object: white background, black text
     shape = (1, 1) if dim == 2 else (1, 2)
     plotter = pv.Plotter(off_screen=True, window_size=tuple(size), theme=theme, shape=shape, border=False)
@@ -381,6 +365,35 @@ def render_frame(frame_data, field, t_cold, t_hot, time, rayleigh, dim, height, 
 
         atomic_write_bytes(path, iio.imwrite("<bytes>", image, extension=".png"))
     return image
+
+
+def _colour_range(field, values, label, t_cold, t_hot, speed_range):
+    """(values, colour range, bar label): the plates' range for temperature; for speed the
+    given range or the frame's maximum rounded up, in readable units (0.0 - 4.4 mm/s
+    rather than 0.000000 - 0.004400 m/s)."""
+    if field == "temperature":
+        return values, (float(t_cold), float(t_hot)), label
+    if speed_range is None:
+        clim = (0.0, nice_ceiling(float(np.max(values, initial=0.0))))
+    elif np.ndim(speed_range) == 0:
+        clim = (0.0, float(speed_range) if speed_range > 0 else 1e-12)
+    else:
+        clim = (float(speed_range[0]), float(speed_range[1]))
+    unit, scale = ("m/s", 1.0) if clim[1] >= 0.1 else ("mm/s", 1e3) if clim[1] >= 1e-4 else ("µm/s", 1e6)
+    return values * scale, (clim[0] * scale, clim[1] * scale), f"speed [{unit}]"
+
+
+def _filled_plane(uv, values, field, width, height, spacing, periodic, style, t_hot, t_cold):
+    """The plane's points and values, with the images of the particles near periodic sides
+    (they fill the cell to its edges) and, for the continuous field, the walls' values."""
+    if periodic:
+        left, right = np.flatnonzero(uv[:, 0] < 2 * spacing), np.flatnonzero(uv[:, 0] > width - 2 * spacing)
+        uv = np.concatenate([uv, uv[left] + [width, 0.0], uv[right] - [width, 0.0]])
+        values = np.concatenate([values, values[left], values[right]])
+    if style == "field":
+        extra_uv, extra_values = _walls(uv, values, field, width, height, spacing, periodic, t_hot, t_cold)
+        uv, values = np.concatenate([uv, extra_uv]), np.concatenate([values, extra_values])
+    return uv, values
 
 
 def _text(plotter, text, position, font, right=False):

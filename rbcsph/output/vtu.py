@@ -28,9 +28,7 @@ Conventions
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +36,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from rbcsph.output.files import atomic_write_bytes
+from rbcsph.output.files import atomic_path, atomic_write_bytes
 from rbcsph.sph.particles import FLUID
 
 KINDS = ("particles", "walls")
@@ -107,17 +105,8 @@ def pvd_text(entries) -> bytes:
 
 def _write_vtu(path: Path, mesh: meshio.Mesh) -> None:
     """meshio.write to a temporary file in the same folder, then rename (atomic)."""
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    try:
+    with atomic_path(path) as temporary:
         meshio.write(temporary, mesh, file_format="vtu")
-        with open(temporary, "rb") as stream:
-            os.fsync(stream.fileno())
-        os.chmod(temporary, 0o644)  # mkstemp makes 0600; a frame is an ordinary readable file
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def particle_mesh(state: dict, select: np.ndarray, time: float, plate=None) -> meshio.Mesh:

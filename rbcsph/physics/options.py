@@ -8,7 +8,9 @@ SIDE_WALL_HEAT = ("mirror", "insulating")
 
 @dataclass(frozen=True)
 class PhysicsOptions:
-    """Which terms act and with which constants.
+    """Which terms act and with which constants (no defaults: a run's come from the case
+    schema through rbcsph.build.simulation.physics_options; tests state theirs, often
+    with :meth:`bare`).
 
     Attributes
     ----------
@@ -78,23 +80,23 @@ class PhysicsOptions:
         the wall (docs/method.md §3b).
     """
 
-    gravity: tuple = (0.0, 0.0)
-    background_pressure: float = 0.0
-    conduction: str = "pairwise"
-    viscosity: bool = True
-    pressure_force: bool = True
-    wall_min_distance: float = 0.0
-    reference_pressure: tuple = ()
-    particle_spacing: float = 0.0
-    artificial_pressure: float = 0.0
-    artificial_pressure_exponent: int = 4
-    lennard_jones_strength: float = 0.0
-    lennard_jones_radius: float = 0.0
-    lennard_jones_wall_radius: float = 0.0
-    lennard_jones_fluid: bool = False
-    wall_surfaces: tuple = ()
-    surface_barrier_radius: float = 0.0
-    side_wall_heat: str = "mirror"
+    gravity: tuple
+    background_pressure: float
+    conduction: str
+    viscosity: bool
+    pressure_force: bool
+    wall_min_distance: float
+    reference_pressure: tuple
+    particle_spacing: float
+    artificial_pressure: float
+    artificial_pressure_exponent: int
+    lennard_jones_strength: float
+    lennard_jones_radius: float
+    lennard_jones_wall_radius: float
+    lennard_jones_fluid: bool
+    wall_surfaces: tuple
+    surface_barrier_radius: float
+    side_wall_heat: str
 
     def __post_init__(self):
         if self.conduction not in CONDUCTION_FORMS:
@@ -103,3 +105,17 @@ class PhysicsOptions:
             raise ValueError(f"side_wall_heat must be one of {SIDE_WALL_HEAT}, got {self.side_wall_heat!r}")
         if (self.artificial_pressure > 0 or self.lennard_jones_strength > 0) and not self.particle_spacing > 0:
             raise ValueError("artificial pressure and the Lennard-Jones wall need particle_spacing > 0")
+
+    @classmethod
+    def bare(cls, dim: int, **changes) -> "PhysicsOptions":
+        """The SPH terms of the thesis alone, as the operator tests and the bare benchmark use
+        them: pressure, viscosity and pairwise conduction; no gravity, no background or
+        reference pressure, no anti-clumping or wall-barrier terms. ``changes`` replace fields.
+        (A run's options come from the case schema: rbcsph.build.simulation.physics_options.)"""
+        values = dict(gravity=(0.0,) * dim, background_pressure=0.0, conduction="pairwise", viscosity=True,
+                      pressure_force=True, wall_min_distance=0.0, reference_pressure=(), particle_spacing=0.0,
+                      artificial_pressure=0.0, artificial_pressure_exponent=4, lennard_jones_strength=0.0,
+                      lennard_jones_radius=0.0, lennard_jones_wall_radius=0.0, lennard_jones_fluid=False,
+                      wall_surfaces=(), surface_barrier_radius=0.0, side_wall_heat="mirror")
+        values.update(changes)
+        return cls(**values)

@@ -117,7 +117,7 @@ class Physics(PairTerms):
         """A pass pairs once (its stripe phases, which finish each particle once its
         sums are complete) or by gather. One launch per stripe phase: the phase is an
         argument, so that the pair code is compiled once (a static loop over the phases
-        compiled it twice: first step 7.5 s cold at 80k in 2-D, 9.9 s in 3-D)."""
+        would compile it twice; docs/performance.md, "Compile-time constants and the offline cache")."""
         if self.pairs_once:
             for phase in range(self.cells.phases):
                 stripes(phase)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rbcsph.setup.lattice import default_smoothing_ratio, jitter, periodic_lattice
+from rbcsph.setup.lattice import LATTICES, default_smoothing_ratio, jitter, periodic_lattice
 from rbcsph.sph.solver import Solver, SolverSettings
 
 
@@ -45,7 +45,7 @@ def periodic_box(
     """
     dim = len(cells)
     smoothing_ratio = smoothing_ratio or default_smoothing_ratio(dim)
-    lattice = lattice or ("hexagonal" if dim == 2 else "bcc")
+    lattice = lattice or LATTICES[dim][0]
     position, box = periodic_lattice(lattice, cells, spacing)
     if jitter_fraction > 0.0:
         position = jitter(position, jitter_fraction * spacing, seed) % box

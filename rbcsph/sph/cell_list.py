@@ -250,7 +250,8 @@ class CellList:
                         body(i, stencil, context)
                 if phase == self.phases - 1:
                     # This stripe, then (two phases) the one above: one loop, so that
-                    # ``finish`` is compiled once (twice added 1.5 s to a cold first step).
+                    # ``finish`` is compiled once (compile time: docs/performance.md,
+                    # "Compile-time constants and the offline cache").
                     above_begin, above_end = end, end
                     if ti.static(self.phases == 2):
                         above_begin, above_end = self.stripe_range((stripe + 1) % self.stripes)
@@ -372,8 +373,8 @@ class CellList:
                                limit=ti.Vector.zero(ti.i32, self.stencil_entries),
                                shift=ti.Matrix.zero(float, self.stencil_entries, self.dim))  # fmt: skip
         own_row = (3 ** (self.dim - 1) - 1) // 2  # the row code of offsets (0, 0)
-        # Runtime loops (ti.static ones unrolled this 4 times in 2-D, 10 times in 3-D:
-        # +2 and +3 s on a cold first step).
+        # Runtime loops: static ones would unroll this 4 times in 2-D, 10 times in 3-D,
+        # and lengthen the compile (docs/performance.md, "Compile-time constants ...").
         for r in range(self.forward_rows):
             row, shift, valid = self._stencil_row(ci, ti.Vector.zero(float, self.dim), own_row + r)
             if valid:

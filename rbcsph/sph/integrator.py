@@ -30,7 +30,8 @@ class TimeStepLimits:
     """Safety factors of dt = min(C_cfl h/(c + |v|max), C_visc h^2 rho/mu,
     C_heat h^2 rho c_V/lambda, C_force sqrt(h/|a|max)) (docs/physics.md §6).
 
-    ``fixed_dt`` [s] overrides the adaptive step; ``max_dt`` [s] caps it.
+    ``fixed_dt`` [s] (or None) overrides the adaptive step. No defaults here: a run takes
+    them from the case schema (rbcsph.config.schema.Numerics, via rbcsph.build).
 
     The diffusive factors are below the 0.125 often used (docs/physics.md §6) because they
     were measured: with the predicted rates (module docstring) a randomly
@@ -40,12 +41,11 @@ class TimeStepLimits:
     10-30x smaller, so these factors rarely set dt.
     """
 
-    cfl: float = 0.25
-    viscous: float = 0.05
-    heat: float = 0.1
-    force: float = 0.25
-    fixed_dt: float | None = None
-    max_dt: float = math.inf
+    cfl: float
+    viscous: float
+    heat: float
+    force: float
+    fixed_dt: float | None
 
     def __post_init__(self):
         for name in ("cfl", "viscous", "heat", "force"):
@@ -56,7 +56,6 @@ class TimeStepLimits:
             raise ValueError(f"fixed_dt must be > 0, got {self.fixed_dt}")
 
 
-CONSTRAINTS = ("acoustic", "viscous", "heat", "force", "fixed", "max_dt")
 EXTREMA_BLOCK = 1024  # particles per partial reduction of the time-step extrema
 
 
@@ -185,7 +184,6 @@ class VelocityVerlet:
             "viscous": self.limits.viscous * h * h * e["min_density_over_viscosity"],
             "heat": self.limits.heat * h * h * e["min_density_heat_capacity_over_conductivity"],
             "force": self.limits.force * math.sqrt(h / max(e["max_acceleration"], 1e-300)),
-            "max_dt": self.limits.max_dt,
         }
         constraint = min(candidates, key=candidates.get)
         dt = candidates[constraint]

@@ -18,7 +18,6 @@ from rbcsph.config.runtime import serial_loops
 FLUID = 0
 ISOTHERMAL_WALL = 1
 ADIABATIC_WALL = 2
-KIND_NAMES = {FLUID: "fluid", ISOTHERMAL_WALL: "isothermal_wall", ADIABATIC_WALL: "adiabatic_wall"}
 
 
 @dataclass(frozen=True)

@@ -44,12 +44,8 @@ class SolverSettings:
     lower: tuple
     upper: tuple
     periodic: tuple
-    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
-    time_step: TimeStepLimits = field(default_factory=TimeStepLimits)
-
-
-#: Per-particle inputs; missing optional ones take these defaults.
-PARTICLE_DEFAULTS = {"velocity": 0.0, "kind": FLUID}
+    physics: PhysicsOptions
+    time_step: TimeStepLimits
 
 
 def kind_of(particles: dict, count: int) -> np.ndarray:
