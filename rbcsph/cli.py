@@ -30,6 +30,7 @@ from pathlib import Path
 
 from rbcsph import __version__
 from rbcsph.config.case import CaseError, load_case
+from rbcsph.errors import UserError
 from rbcsph.output.files import plain
 
 # rbcsph.fluids.model imports Taichi (whose banner goes to stdout): it is imported
@@ -37,12 +38,8 @@ from rbcsph.output.files import plain
 
 log = logging.getLogger("rbcsph")
 
-COMMANDS = ("run", "info", "render", "plot", "fit-eos")
+COMMANDS = ("run", "resume", "info", "render", "plot", "fit-eos")
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
-
-
-class UserError(Exception):
-    """A problem the user can fix: reported as one line, exit code 2."""
 
 
 def _fluid_error(exc: BaseException) -> bool:
@@ -51,12 +48,36 @@ def _fluid_error(exc: BaseException) -> bool:
 
 
 # -- arguments ---------------------------------------------------------------------------
+#: Frame sizes [pixels] that `render --size` accepts: the range of the case's render.size.
+PIXELS = (64, 8192)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors: the reason and where to find help."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see: {self.prog} --help)\n")
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 1280x720 (got {text!r})") from None
+    low, high = PIXELS
+    if not (low <= width <= high and low <= height <= high):
+        raise argparse.ArgumentTypeError(f"width and height must be in [{low}, {high}] pixels (got {text!r})")
     return width, height
+
+
+def _gibibytes(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of GiB (got {text!r})")
+    return value * 2**30
 
 
 def _positive(text: str) -> int:
@@ -66,9 +87,9 @@ def _positive(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rbcsph", description="Rayleigh-Benard convection with entropic SPH.")
+    parser = _Parser(prog="rbcsph", description="Rayleigh-Benard convection with entropic SPH.")
     parser.add_argument("--version", action="version", version=f"rbcsph {__version__}")
-    commands = parser.add_subparsers(dest="command", metavar="{run,info,render,plot,fit-eos}")
+    commands = parser.add_subparsers(dest="command", metavar="{" + ",".join(COMMANDS) + "}")
     engine = argparse.ArgumentParser(add_help=False)
     engine.add_argument("--threads", type=_positive, metavar="N", help="CPU threads (default: Taichi's choice)")
     engine.add_argument("--arch", choices=("cpu", "cuda", "vulkan"), default="cpu")
@@ -79,12 +100,18 @@ def _parser() -> argparse.ArgumentParser:
     running = argparse.ArgumentParser(add_help=False, parents=[engine, overrides])
     running.add_argument("--max-steps", type=_positive, metavar="N", help="stop at step N (total, also on resume)")
     running.add_argument("--no-progress", action="store_true", help="compact lines instead of a progress bar")
+    running.add_argument("--max-memory", type=_gibibytes, metavar="GiB",
+                         help="refuse a run that needs more memory (default: what the machine has available)")
+    running.add_argument("--force", action="store_true", help="run even if the step count is absurd (> 1e9)")
 
     run = commands.add_parser("run", parents=[running], help="run a case (also: rbcsph CASE.toml)")
     run.add_argument("case", help="case file (.toml)")
     run.add_argument("--out", metavar="DIR", help="output folder (default: the case's output.directory)")
-    resume = commands.add_parser("resume", parents=[running], help=argparse.SUPPRESS)
-    resume.add_argument("--resume", required=True, metavar="DIR", help="continue the run in DIR from its checkpoint")
+    run.add_argument("--overwrite", action="store_true", help="replace the run already in the output folder")
+    resume = commands.add_parser("resume", parents=[running],
+                                 help="continue a run from its checkpoint (also: rbcsph --resume DIR)")
+    resume.add_argument("directory", nargs="?", metavar="DIR", help="the run's output folder")
+    resume.add_argument("--resume", metavar="DIR", help="the same, as an option")
     info = commands.add_parser("info", parents=[engine, overrides], help="set up a case and print its numbers")
     info.add_argument("case")
     info.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -118,8 +145,9 @@ def _normalise(argv: list[str]) -> list[str]:
         return argv
     if any(a == "--resume" or a.startswith("--resume=") for a in argv):
         return ["resume", *argv]
-    if argv[0].endswith(".toml") or argv[0].startswith("-"):
-        return ["run", *argv]
+    first = argv[0]
+    if first.startswith("-") or first.endswith(".toml") or "/" in first or "." in first or Path(first).exists():
+        return ["run", *argv]  # a case file, whatever its name (load_case says if it is not one)
     return argv  # argparse reports the invalid command
 
 
@@ -191,12 +219,17 @@ class _Progress:
             self.bar.close()
 
 
+class _Interrupted(Exception):
+    """SIGINT or SIGTERM during set-up (compiling, settling): nothing to finish first."""
+
+
 class _Signals:
-    """SIGINT/SIGTERM set a flag that ``Simulation.run`` polls after each step;
-    a second signal aborts at once. The previous handlers come back on exit."""
+    """SIGINT/SIGTERM during set-up (``immediate``) end it at once; during the run they set
+    a flag that ``Simulation.run`` polls after each step, and a second signal aborts at
+    once. The previous handlers come back on exit."""
 
     def __init__(self):
-        self.received, self._old = None, {}
+        self.received, self._old, self.immediate = None, {}, True
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():  # signal() works only there
@@ -205,6 +238,9 @@ class _Signals:
         return self
 
     def _handle(self, number, frame):
+        if self.immediate:
+            self.received = signal.Signals(number)
+            raise _Interrupted(number)
         if self.received is not None:
             raise KeyboardInterrupt
         self.received = signal.Signals(number)
@@ -216,9 +252,11 @@ class _Signals:
 
 
 # -- commands -------------------------------------------------------------------------------
-def _simulation(args, resume: bool):
-    """The run to start or continue; a bad case or override fails before Taichi starts."""
+def _simulation(args, resume: bool, held: contextlib.ExitStack):
+    """The run to start or continue, its folder locked in ``held``; a bad case, override or
+    output folder fails before Taichi starts."""
     from rbcsph.output.files import CHECKPOINT
+    from rbcsph.run.directory import RunLock, check_output, clear, remove_temporaries
 
     overrides = _overrides(args)
     if resume:
@@ -226,21 +264,55 @@ def _simulation(args, resume: bool):
         if not (directory / CHECKPOINT).is_file():
             raise UserError(f"{directory}: no {CHECKPOINT} to resume from")
         load_case(directory / "case.resolved.toml", overrides)
+        held.enter_context(RunLock(directory))
+        remove_temporaries(directory)
         _init_taichi(args)
         from rbcsph.build import resume_simulation
 
-        sim = resume_simulation(directory, overrides)
+        sim = resume_simulation(directory, overrides, _limits(args))
         print(f"resuming {directory} at step {sim.solver.step_count}, t = {sim.solver.time:.6g} s")
         return sim
     case = load_case(args.case, overrides)
+    out = check_output(args.out if args.out is not None else case.output.directory, overwrite=args.overwrite)
+    held.enter_context(RunLock(out))
+    if args.overwrite:
+        clear(out)
     _init_taichi(args)
     from rbcsph.build import build_simulation
 
-    return build_simulation(case, output=args.out)
+    return build_simulation(case, output=out, limits=_limits(args))
+
+
+def _limits(args):
+    from rbcsph.build.preflight import Limits
+
+    return Limits(max_memory=args.max_memory, force=args.force)
+
+
+def _interrupted_in_set_up(args, resume: bool, received) -> int:
+    """The one line for a signal during set-up, and its exit code."""
+    from rbcsph.output.files import CHECKPOINT
+
+    directory = Path(args.resume) if resume else None
+    after = (f"the run can go on with: python -m rbcsph --resume {directory}"
+             if directory is not None and (directory / CHECKPOINT).is_file() else "nothing to resume")  # fmt: skip
+    print(f"rbcsph: interrupted ({received.name}) during set-up; {after}", file=sys.stderr)
+    return EXIT_SIGNAL[received]
 
 
 def _run(args, resume: bool) -> int:
-    sim = _simulation(args, resume)
+    with _Signals() as signals, contextlib.ExitStack() as held:
+        try:
+            sim = _simulation(args, resume, held)
+        except Exception:  # noqa: BLE001 - Taichi may wrap the interruption (while compiling)
+            if signals.received is None:
+                raise
+            return _interrupted_in_set_up(args, resume, signals.received)
+        signals.immediate = False
+        return _run_loop(args, sim, signals)
+
+
+def _run_loop(args, sim, signals) -> int:
     info = sim.info()
     for text in info["warnings"]:
         print(f"warning: {text}", file=sys.stderr)
@@ -250,13 +322,15 @@ def _run(args, resume: bool) -> int:
     progress = _Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
     started = time.perf_counter()
     try:
-        with _Signals() as signals:
-            summary = sim.run(progress=progress, stop=lambda: signals.received is not None)
+        summary = sim.run(progress=progress, stop=lambda: signals.received is not None)
     except KeyboardInterrupt:  # a second signal: no checkpoint of this state
         progress.close()
         print(f"rbcsph: aborted at t = {sim.solver.time:.6g} s; the last checkpoint is in {sim.output}",
               file=sys.stderr)
         return EXIT_SIGNAL[signals.received or signal.SIGINT]
+    except UserError:  # a damaged file found on the way: one line, exit 2
+        progress.close()
+        raise
     except Exception as exc:
         progress.close()
         log.debug("run failed", exc_info=True)
@@ -367,7 +441,7 @@ def _delegate(args, module: str, function: str, **kwargs) -> int:
     try:
         paths = target(out_dir, **kwargs)
     except Exception as exc:
-        if isinstance(exc, (CaseError, FileNotFoundError)) or _fluid_error(exc):
+        if isinstance(exc, (UserError, FileNotFoundError)) or _fluid_error(exc):
             raise
         log.debug("%s failed", args.command, exc_info=True)
         print(f"rbcsph: {args.command} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -389,6 +463,11 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     logging.basicConfig(level=logging.INFO, format="%(levelname).1s %(name)s: %(message)s")
+    if args.command == "resume":
+        args.resume = args.resume or args.directory
+        if not args.resume:
+            print("rbcsph: error: resume needs the run's folder: rbcsph resume DIR", file=sys.stderr)
+            return 2
     try:
         if args.command in ("run", "resume"):
             return _run(args, resume=args.command == "resume")

@@ -150,7 +150,7 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
     class Failing:
         """A Simulation whose time loop blows up (no Taichi involved)."""
 
-        def __init__(self, case, output=None):
+        def __init__(self, case, output=None, **kwargs):
             self.output, self.write = Path(output), True
             self.control = types.SimpleNamespace(t_end=case.run.t_end, max_steps=case.run.max_steps)
             self.solver = types.SimpleNamespace(time=0.0, step_count=0)
@@ -161,7 +161,7 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
                     "steps": 1, "warnings": ["coarse"]}
 
         def run(self, progress=None, stop=None):
-            self.output.mkdir()
+            self.output.mkdir(exist_ok=True)  # the CLI made it for its lock
             raise FloatingPointError("time step is nan")
 
         def summary(self):

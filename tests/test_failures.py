@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rbcsph.cli import main
+from rbcsph.errors import DamagedFile
 from rbcsph.output.files import load_checkpoint, read_diagnostics_rows
 from rbcsph.output.vtu import read_frames
 
@@ -47,17 +48,15 @@ def test_absurd_time_step_fails_clearly(tmp_path, capsys):
     assert_outputs_intact(tmp_path)
 
 
-def test_too_low_sound_speed_fails_clearly(tmp_path, capsys):
-    # c = 5 U_ff (g L / c^2 = 0.8, warned at start). With the 0.5 dr repulsive core on
-    # (the default) this cell survives to t_end, so the core is off to get the blow-up.
-    code, err, summary = failed_run(tmp_path, capsys, "numerics.sound_speed=0.35", "initial.amplitude=1.0",
-                                    "initial.perturbation=random", "run.t_end=1.0",
-                                    "numerics.lennard_jones=false")  # fmt: skip
-    assert code == 1 and "raise the sound speed" in err or "sound_speed_factor" in err
-    assert summary["status"] == "failed"
-    assert_outputs_intact(tmp_path)
-    frames = read_frames(tmp_path)
-    assert len(frames) > 10 and frames[-1].time < summary["time"]  # the good frames before the failure
+def test_too_low_sound_speed_is_refused_before_set_up(tmp_path, capsys):
+    """c = 5 U_ff (g L / c^2 = 0.8) used to blow up after a few hundred steps; the
+    pre-flight check (rbcsph.build.preflight) now refuses it at once, naming the key.
+    (A blow-up during the run, and what it leaves: test_absurd_time_step_fails_clearly.)"""
+    code = main([QUICKSTART, "--out", str(tmp_path), *TINY, "--set", "numerics.sound_speed=0.35",
+                 "--set", "numerics.lennard_jones=false"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("rbcsph: error:") and "numerics.sound_speed" in err[-1]
+    assert not (tmp_path / "checkpoint.npz").exists()
 
 
 REPRO = [*TINY, "--set", "run.max_steps=60", "--set", "output.interval=0.002", "--set", "output.diagnostics_every=5",
@@ -88,7 +87,7 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
         try:
             if load_checkpoint(c / "checkpoint.npz")[1]["step"] >= 30:
                 break
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, DamagedFile):  # not written yet, or half-way
             pass
     process.send_signal(signal.SIGKILL)
     process.wait()

@@ -164,6 +164,8 @@ def _transport_coefficients(case, density, expansion, heat_capacity, delta_t):
     if f.viscosity is not None:
         return f.viscosity, f.conductivity
     buoyancy = f.gravity * expansion * delta_t * case.cell.height**3
+    if buoyancy <= 0 and f.gravity > 0 and expansion * delta_t > 0:
+        raise FluidError("cell.height", f"g alpha dT L^3 underflows to 0 at L = {case.cell.height:g} m: not a cell")
     if buoyancy <= 0:
         raise FluidError("fluid.rayleigh", "Ra needs t_hot > t_cold and g > 0; give fluid.viscosity and fluid.conductivity instead")
     nu = math.sqrt(f.prandtl * buoyancy / f.rayleigh)
@@ -174,7 +176,7 @@ def _transport_coefficients(case, density, expansion, heat_capacity, delta_t):
 def helium_tables(case):
     """CoolProp tables of the case's isobar over [t_cold - margin, t_hot + margin]
     (margin = fluid.helium.temperature_margin); FluidError naming the key otherwise."""
-    from rbcsph.fluids.helium import FLUID, TableRangeError, check_isobar, isobar_tables
+    from rbcsph.fluids.helium import FLUID, TableRangeError, check_isobar, isobar_tables, saturation_temperature
 
     f, t_cold, t_hot = case.fluid, case.plates.t_cold, case.plates.t_hot
     margin = f.helium.temperature_margin
@@ -185,6 +187,10 @@ def helium_tables(case):
         check_isobar(FLUID, f.pressure, t_cold, t_hot)
     except TableRangeError as error:
         raise FluidError(keys.get(error.side, "fluid.eos"), str(error)) from None
+    t_sat = saturation_temperature(FLUID, f.pressure)
+    if t_sat is not None and t_cold < t_sat:  # both plates below T_sat: the whole cell is liquid
+        raise FluidError("plates.t_cold", f"{t_cold:g} K is liquid helium at p = {f.pressure:g} Pa (T_sat = "
+                         f"{t_sat:.6g} K): rbcsph models the gas; keep both plates above T_sat or lower fluid.pressure")  # fmt: skip
     low, high = t_cold - margin, t_hot + margin
     try:
         return isobar_tables(f.pressure, (low, high), fluid=FLUID)

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rbcsph.build import preflight
 from rbcsph.build.fluid import build_fluid
 from rbcsph.build.outputs import install_schedules
-from rbcsph.config.case import load_case, resolved_toml
+from rbcsph.config.case import load_case, physics_keys, resolved_toml
 from rbcsph.fluids.model import FluidError
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.run.description import RunControl, RunDescription
@@ -36,21 +37,30 @@ from rbcsph.sph.solver import Solver, SolverSettings
 LENNARD_JONES_STRENGTH_OVER_C2 = 0.025
 
 
-def build_simulation(case, output=None, write: bool = True, initialise: bool = True) -> Simulation:
+def build_simulation(case, output=None, write: bool = True, initialise: bool = True,
+                     limits: preflight.Limits = preflight.Limits()) -> Simulation:  # fmt: skip
     """The run of ``case``, writing into ``output`` (default: the case's ``output.directory``).
 
     ``write=False`` keeps everything in memory (``rbcsph info``); ``initialise=False``
-    skips settling and perturbing (a checkpoint will be loaded).
+    skips settling and perturbing (a checkpoint will be loaded). A case that cannot run
+    is refused with a UserError before anything is allocated (:mod:`rbcsph.build.preflight`;
+    ``limits``: the memory allowed and whether to force an absurd step count).
     """
-    fluid = build_fluid(case)
+    with preflight.numbers_of(case):
+        fluid = build_fluid(case)
+    preflight.check_fluid(case, fluid)
+    preflight.check_time_step(case, fluid, limits)
     geometry = _geometry(case)
+    preflight.check_memory(case, geometry, limits)
     plates = initial_state.Plates(case.plates.t_hot, case.plates.t_cold, geometry.height)
     position, kind, plate, wall_normals = lattice_points(geometry)
-    state = initial_state.hydrostatic_particles(fluid, plates, position, kind, plate, wall_normals,
-                                                geometry.particle_volume)  # fmt: skip
-    settings = solver_settings(case, geometry, fluid, state.reference_pressure)
-    solver = Solver(settings, fluid.eos, fluid.transport, state.particles)
-    solver.adjust_masses(state.density_at, uniform=True)
+    with preflight.numbers_of(case, eos_range=True):
+        state = initial_state.hydrostatic_particles(fluid, plates, position, kind, plate, wall_normals,
+                                                    geometry.particle_volume)  # fmt: skip
+        settings = solver_settings(case, geometry, fluid, state.reference_pressure)
+        solver = Solver(settings, fluid.eos, fluid.transport, state.particles)
+        solver.adjust_masses(state.density_at, uniform=True)
+    preflight.check_steps(case, case.run.t_end / solver.dt, solver.dt, limits)
     simulation = Simulation(solver, fluid, geometry, plate, CellDiagnostics(solver, fluid, geometry, plate),
                             _description(case, geometry, fluid), run_control(case), health_settings(case),
                             Path(output if output is not None else case.output.directory), write,
@@ -62,13 +72,26 @@ def build_simulation(case, output=None, write: bool = True, initialise: bool = T
     return simulation
 
 
-def resume_simulation(directory, overrides=()) -> Simulation:
+def resume_simulation(directory, overrides=(), limits: preflight.Limits = preflight.Limits()) -> Simulation:
     """The run in ``directory``, continued from its checkpoint (``overrides``: ``--set`` lines)."""
     directory = Path(directory)
+    check_run_files(directory)
     simulation = build_simulation(load_case(directory / RESOLVED_CASE, overrides), output=directory,
-                                  initialise=False)  # fmt: skip
+                                  initialise=False, limits=limits)  # fmt: skip
     simulation.load_checkpoint()
     return simulation
+
+
+def check_run_files(directory: Path) -> None:
+    """The files a resumed run reads back and appends to: readable, or a DamagedFile naming them."""
+    from rbcsph.output.files import DIAGNOSTICS, read_diagnostics_rows
+    from rbcsph.output.vtu import KINDS, read_pvd
+
+    if (directory / DIAGNOSTICS).exists():
+        read_diagnostics_rows(directory / DIAGNOSTICS)
+    for kind in KINDS:
+        if (directory / f"{kind}.pvd").exists():
+            read_pvd(directory / f"{kind}.pvd")
 
 
 def _geometry(case):
@@ -153,4 +176,5 @@ def _description(case, geometry, fluid) -> RunDescription:
                           aspect_ratio=case.cell.aspect_ratio, periodic=geometry.periodic, spacing=geometry.spacing,
                           particles_per_height=case.resolution.particles_per_height, t_hot=case.plates.t_hot,
                           t_cold=case.plates.t_cold, rayleigh=fluid.rayleigh, prandtl=fluid.prandtl,
-                          free_fall_velocity=fluid.free_fall_velocity, case_resolved=case.to_dict())  # fmt: skip
+                          free_fall_velocity=fluid.free_fall_velocity, case_resolved=case.to_dict(),
+                          physics=physics_keys(case))  # fmt: skip

@@ -56,7 +56,7 @@ from rbcsph.config.schema import (Case, Cell, Fluid, Helium, Initial, Numerics, 
                                   Render, Resolution, Run, StiffenedGas)
 from rbcsph.setup.lattice import default_smoothing_ratio
 
-__all__ = ["Case", "CaseError", "load_case", "case_from_dict", "resolved_toml", "write_resolved", "Cell", "Fluid",
+__all__ = ["Case", "CaseError", "load_case", "case_from_dict", "physics_keys", "resolved_toml", "write_resolved", "Cell", "Fluid",
            "Helium", "Initial", "Numerics", "Output", "Plates", "QuadraticFit", "Render", "Resolution", "Run",
            "StiffenedGas"]
 
@@ -79,8 +79,13 @@ def load_case(path, overrides: typing.Sequence[str] = ()) -> Case:
     """
     path, file = Path(path), str(path)
     try:
+        if path.exists() and not path.is_file():
+            raise CaseError(file, None, "not a case file (a folder or a device, not a regular file)")
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read(MAX_CASE_BYTES + 1)
+        if len(raw) > MAX_CASE_BYTES:
+            raise CaseError(file, None, f"larger than {MAX_CASE_BYTES // 1024} KiB: not a case file")
+        data = tomllib.loads(raw.decode("utf-8"))
     except FileNotFoundError:
         raise CaseError(file, None, "no such file") from None
     except tomllib.TOMLDecodeError as exc:  # its message has "(at line L, column C)"
@@ -129,6 +134,32 @@ def _resolve(case: Case, source: str = "<dict>") -> Case:
     d["output"].setdefault("interval", case.run.t_end / 20)
     d["output"]["directory"] = case.output.directory.replace("{name}", case.name)
     return Case.model_validate(d)
+
+
+#: Largest case file read [bytes]: a case is a page of TOML.
+MAX_CASE_BYTES = 1 << 20
+
+#: Keys that change what a run writes, or how long it runs, but not what it computes.
+OUTPUT_KEYS = ("name", "output", "render", "run.t_end", "run.max_steps", "run.on_escape")
+
+
+def physics_keys(case: Case) -> dict:
+    """The keys that set what a case computes, flattened to dotted names (a checkpoint's
+    fingerprint: a resumed run must continue the same physics)."""
+    flat = {}
+
+    def walk(node, prefix):
+        for key, value in node.items():
+            name = f"{prefix}{key}"
+            if name in OUTPUT_KEYS:
+                continue
+            if isinstance(value, dict):
+                walk(value, f"{name}.")
+            else:
+                flat[name] = list(value) if isinstance(value, tuple) else value
+
+    walk(case.to_dict(), "")
+    return flat
 
 
 def resolved_toml(case: Case) -> str:

@@ -11,9 +11,10 @@ import annotated_types as at
 from pydantic import BaseModel, ValidationError
 
 from rbcsph.config.schema import Case, _Invalid
+from rbcsph.errors import UserError
 
 
-class CaseError(ValueError):
+class CaseError(UserError, ValueError):
     """An invalid case file, reported as one line.
 
     Attributes

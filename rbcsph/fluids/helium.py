@@ -415,9 +415,9 @@ def cache_path(key: dict, directory=None) -> Path:
 
 def _load(path: Path, key: dict) -> IsobarTables:
     """Tables from a cache file; any damage or key mismatch raises (and the caller rebuilds)."""
-    from rbcsph.output.files import load_checkpoint
+    from rbcsph.output.files import load_arrays
 
-    arrays, metadata = load_checkpoint(path)
+    arrays, metadata = load_arrays(path)
     if metadata.get("key") != key:
         raise ValueError("cache key mismatch")
     t = arrays["temperature"]

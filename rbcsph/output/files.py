@@ -13,10 +13,13 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from rbcsph.errors import DamagedFile
 
 CHECKPOINT = "checkpoint.npz"
 DIAGNOSTICS = "diagnostics.csv"
@@ -77,10 +80,31 @@ def save_checkpoint(path, arrays: dict, metadata: dict) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
+#: What every checkpoint's metadata holds.
+CHECKPOINT_METADATA = ("time", "step", "dt", "dt_constraint", "wall_seconds")
+
+
 def load_checkpoint(path) -> tuple[dict, dict]:
-    with np.load(path) as data:
-        arrays = {key: data[key] for key in data.files if key != "__metadata__"}
-        metadata = json.loads(bytes(data["__metadata__"]).decode())
+    """(arrays, metadata) of a run's checkpoint; a damaged one raises DamagedFile naming it."""
+    arrays, metadata = load_arrays(path)
+    missing = [key for key in CHECKPOINT_METADATA if not isinstance(metadata, dict) or key not in metadata]
+    if missing:
+        raise DamagedFile(path, f"damaged checkpoint: its metadata lacks {', '.join(missing)}")
+    return arrays, metadata
+
+
+def load_arrays(path) -> tuple[dict, dict]:
+    """(arrays, metadata) of a file of :func:`save_checkpoint`; DamagedFile if it is not one."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files if key != "__metadata__"}
+            metadata = json.loads(bytes(data["__metadata__"]).decode())
+    except FileNotFoundError:
+        raise DamagedFile(path, "no such checkpoint") from None
+    except KeyError:
+        raise DamagedFile(path, "not an rbcsph checkpoint (no metadata)") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, UnicodeDecodeError) as error:
+        raise DamagedFile(path, f"damaged or not a checkpoint ({type(error).__name__})") from None
     return arrays, metadata
 
 
@@ -98,6 +122,7 @@ class DiagnosticsLog:
         kept = []
         if resume_step is not None and self.path.exists():
             kept = [row for row in read_diagnostics_rows(self.path) if int(row["step"]) <= resume_step]
+        self.last_step = int(kept[-1]["step"]) if kept else None  # the last row kept
         text = ",".join(self.columns) + "\n" + "".join(self._format(row) for row in kept)
         atomic_write_bytes(self.path, text.encode())
         self._stream = self.path.open("a", newline="")
@@ -119,8 +144,38 @@ class DiagnosticsLog:
 
 
 def read_diagnostics_rows(path) -> list[dict]:
-    with Path(path).open(newline="") as stream:
-        return list(csv.DictReader(stream))
+    """The rows of a diagnostics CSV as dicts of strings.
+
+    A last row cut off by a killed run (short, unparsable, or without its newline) is
+    dropped: a resumed run rewrites it. Any other malformed line, or a file that is not
+    a diagnostics CSV, raises DamagedFile naming the file and the line.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DamagedFile(path, "not a diagnostics CSV (not text)") from None
+    lines = text.split("\n")
+    header = next(csv.reader([lines[0]]), [])
+    if "step" not in header or "time" not in header:
+        raise DamagedFile(path, "not a diagnostics CSV (no step and time columns in its first line)")
+    body = lines[1:-1]  # what follows the last newline is a row cut off, or nothing
+    rows = []
+    for number, line in enumerate(body, start=2):
+        values = line.split(",")
+        if len(values) != len(header) or not all(_is_number(v) for v in values):
+            if number == len(body) + 1:  # the last row, cut off and then closed by a newline
+                break
+            raise DamagedFile(path, f"line {number} is not a row of {len(header)} numbers")
+        rows.append(dict(zip(header, values)))
+    return rows
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 def read_diagnostics(path) -> dict[str, np.ndarray]:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rbcsph.output.files import atomic_write_bytes
+from rbcsph.errors import UserError
+from rbcsph.output.files import atomic_path, atomic_write_bytes
 from rbcsph.output.render import FIELDS, RenderError, check_rendering, nice_ceiling, render_frame
 
 
@@ -70,7 +71,13 @@ def _movie_paths(out_dir: Path, movie, fields) -> dict[str, Path]:
         return {field: out_dir / f"{field}.{text.lstrip('.').lower()}" for field in fields}
     path = Path(movie)
     if path.suffix.lower() not in (".gif", ".mp4"):
-        raise ValueError(f"movie must end in .gif or .mp4, got {movie!r}")
+        raise UserError(f"--movie: must end in .gif or .mp4, got {movie!r}")
+    try:  # before rendering every frame: can a file be made there at all?
+        with atomic_path(path.with_name(f".{path.name}.probe")) as probe:
+            probe.write_bytes(b"")
+        path.with_name(f".{path.name}.probe").unlink()
+    except OSError as error:
+        raise UserError(f"--movie {movie}: cannot write there ({error.strerror or error})") from None
     if len(fields) == 1:
         return {fields[0]: path}
     return {field: path.with_name(f"{path.stem}_{field}{path.suffix}") for field in fields}

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rbcsph.errors import UserError
 from rbcsph.output.files import DIAGNOSTICS, atomic_write_bytes, read_diagnostics
 
 STYLE = {
@@ -105,7 +106,8 @@ def plot_run(out_dir) -> list[Path]:
     """Write ``nusselt.png``, ``kinetic_energy.png`` and ``temperature_profile.png`` into ``out_dir``.
 
     A figure whose input is missing (no diagnostics rows, no particle frame)
-    is skipped; the written paths are returned.
+    is skipped; the written paths are returned. A run with neither to plot, or a
+    damaged input, raises a UserError naming the file.
     """
     import matplotlib
 
@@ -116,6 +118,8 @@ def plot_run(out_dir) -> list[Path]:
     d = RunDescription.read(out_dir)
     series = read_diagnostics(out_dir / DIAGNOSTICS) if (out_dir / DIAGNOSTICS).exists() else {}
     frames = read_frames(out_dir)
+    if not (series and len(series["time"]) > 0) and not frames:
+        raise UserError(f"{out_dir}: nothing to plot (no diagnostics rows, no particle frames)")
     written = []
     with matplotlib.rc_context(STYLE):  # restored on exit: no global style change
         if series and len(series["time"]) > 0:

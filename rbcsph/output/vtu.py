@@ -36,12 +36,15 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from rbcsph.errors import DamagedFile
 from rbcsph.output.files import atomic_path, atomic_write_bytes
 from rbcsph.sph.particles import FLUID
 
 KINDS = ("particles", "walls")
 _INDEX = re.compile(r"_(\d+)\.vtu$")
 _TIME_TOLERANCE = 1e-12  # relative: times equal up to round-off are the same output
+#: Point data every frame has (besides the points), which the renderer and the plots read.
+FRAME_ARRAYS = ("velocity", "speed", "temperature")
 
 
 @dataclass(frozen=True)
@@ -63,16 +66,33 @@ class Frame:
     index: int
 
     def load(self) -> dict[str, np.ndarray]:
-        """``points`` (N, 3) and every point-data array of the frame."""
-        mesh = meshio.read(self.path, file_format="vtu")
-        return {"points": np.asarray(mesh.points), **{k: np.asarray(v) for k, v in mesh.point_data.items()}}
+        """``points`` (N, 3) and every point-data array of the frame (DamagedFile if unreadable)."""
+        try:
+            mesh = meshio.read(self.path, file_format="vtu")
+        except FileNotFoundError:
+            raise DamagedFile(self.path, "listed in the frame collection but missing") from None
+        except Exception as error:  # noqa: BLE001 - meshio and its XML/zlib readers raise many kinds
+            raise DamagedFile(self.path, f"damaged frame ({type(error).__name__})") from None
+        data = {"points": np.asarray(mesh.points), **{k: np.asarray(v) for k, v in mesh.point_data.items()}}
+        missing = [name for name in FRAME_ARRAYS if name not in data]
+        if missing or data["points"].ndim != 2:
+            raise DamagedFile(self.path, f"not an rbcsph frame (no {', '.join(missing) or 'points'})")
+        return data
 
 
 def read_pvd(path) -> list[tuple[float, Path]]:
-    """The (time, file) entries of a PVD collection, files relative to its folder made paths."""
+    """The (time, file) entries of a PVD collection, files relative to its folder made paths
+    (DamagedFile if it cannot be read)."""
     path = Path(path)
-    root = ET.parse(path).getroot()
-    return [(float(d.attrib["timestep"]), path.parent / d.attrib["file"]) for d in root.iter("DataSet")]
+    try:
+        root = ET.parse(path).getroot()
+        entries = [(float(d.attrib["timestep"]), path.parent / d.attrib["file"]) for d in root.iter("DataSet")]
+    except (ET.ParseError, KeyError, ValueError, UnicodeDecodeError) as error:
+        raise DamagedFile(path, f"damaged frame collection ({type(error).__name__}: {error})") from None
+    for _, file in entries:
+        if _INDEX.search(file.name) is None or file.parent != path.parent:
+            raise DamagedFile(path, f"lists {file.name!r}, not a frame of this folder")
+    return entries
 
 
 def read_frames(out_dir, kind: str = "particles") -> list[Frame]:

@@ -11,6 +11,8 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from rbcsph.errors import DamagedFile
+
 RUN_FILE = "run.json"
 
 
@@ -52,6 +54,7 @@ class RunDescription:
     prandtl: float
     free_fall_velocity: float  # m/s
     case_resolved: dict = field(default_factory=dict, compare=False)
+    physics: dict = field(default_factory=dict, compare=False)  # rbcsph.config.case.physics_keys
 
     def write(self, directory) -> Path:
         from rbcsph.output.files import write_json
@@ -62,7 +65,13 @@ class RunDescription:
 
     @classmethod
     def read(cls, directory) -> "RunDescription":
-        """The description in ``directory``/run.json (FileNotFoundError when the run wrote none)."""
-        data = json.loads((Path(directory) / RUN_FILE).read_text())
-        data["widths"] = tuple(data["widths"])
-        return cls(**data)
+        """The description in ``directory``/run.json (DamagedFile if missing or unreadable)."""
+        path = Path(directory) / RUN_FILE
+        try:
+            data = json.loads(path.read_text())
+            data["widths"] = tuple(data["widths"])
+            return cls(**data)
+        except FileNotFoundError:
+            raise DamagedFile(path, "missing: not a run folder of rbcsph") from None
+        except (ValueError, TypeError, KeyError, UnicodeDecodeError) as error:
+            raise DamagedFile(path, f"damaged run description ({type(error).__name__})") from None

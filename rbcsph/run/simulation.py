@@ -11,11 +11,14 @@ continues bitwise like an uninterrupted one.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import time
 from pathlib import Path
 
 from rbcsph import __version__
+from rbcsph.errors import DamagedFile
 from rbcsph.output.files import CHECKPOINT, DIAGNOSTICS, SUMMARY, DiagnosticsLog, load_checkpoint, save_checkpoint
 from rbcsph.output.files import write_json
 from rbcsph.run.diagnostics import COLUMNS
@@ -25,6 +28,11 @@ from rbcsph.run.schedules import Schedules
 log = logging.getLogger(__name__)
 
 RESOLVED_CASE = "case.resolved.toml"
+
+
+def physics_hash(physics: dict) -> str:
+    """SHA-256 of the physics keys (sorted JSON): the identity of an experiment."""
+    return hashlib.sha256(json.dumps(physics, sort_keys=True).encode()).hexdigest()
 
 
 class Simulation:
@@ -80,6 +88,14 @@ class Simulation:
         ``progress(row)`` is called at each diagnostics row; ``stop()`` returning True
         ends the run after the current step (interruptions).
         """
+        if self.write:
+            from rbcsph.run.directory import RunLock
+
+            with RunLock(self.output):  # a run directory belongs to one run (the CLI holds it already)
+                return self._run(progress, stop)
+        return self._run(progress, stop)
+
+    def _run(self, progress, stop) -> dict:
         s, fresh = self.solver, self.solver.step_count == 0
         self._open(fresh)
         self.progress, self.status = progress, "running"
@@ -127,6 +143,8 @@ class Simulation:
         (self.output / RESOLVED_CASE).write_text(self.resolved_case, encoding="utf-8")
         self.description.write(self.output)
         self.log = DiagnosticsLog(self.output / DIAGNOSTICS, COLUMNS, resume_step=None if fresh else s.step_count)
+        if not fresh and s.step_count % self.control.diagnostics_every == 0 and self.log.last_step != s.step_count:
+            self.log.append(self.record())  # the checkpoint's row was cut off: the same state gives it again
 
     def _close(self, started: float, steps_at_start: int) -> None:
         self._run_seconds = time.perf_counter() - started
@@ -201,13 +219,15 @@ class Simulation:
         path = Path(path) if path is not None else self.output / CHECKPOINT
         s = self.solver
         metadata = {"time": s.time, "step": s.step_count, "dt": s.dt, "dt_constraint": s.dt_constraint,
-                    "wall_seconds": self.wall_seconds, "rbcsph_version": __version__}  # fmt: skip
+                    "wall_seconds": self.wall_seconds, "rbcsph_version": __version__,
+                    "physics": self.description.physics, "physics_sha256": physics_hash(self.description.physics)}  # fmt: skip
         save_checkpoint(path, s.particles.state(), metadata)
         return path
 
     def load_checkpoint(self, path=None) -> None:
         path = Path(path) if path is not None else self.output / CHECKPOINT
         arrays, metadata = load_checkpoint(path)
+        self._check_checkpoint(path, arrays, metadata)
         s = self.solver
         s.particles.load_state(arrays)
         s.time, s.step_count = metadata["time"], metadata["step"]
@@ -217,4 +237,23 @@ class Simulation:
         # the predictions are rebuilt by the next kick.
         s.integrator.synchronise_predictions()
         s.cells.rebin(s.particles)
+
+    def _check_checkpoint(self, path, arrays: dict, metadata: dict) -> None:
+        """The checkpoint holds this run's particles and was written with the same physics."""
+        expected = self.solver.particles.state()
+        missing = sorted(set(expected) - set(arrays))
+        if missing:
+            raise DamagedFile(path, f"damaged checkpoint: no {', '.join(missing)} arrays")
+        for name, values in expected.items():
+            if arrays[name].shape != values.shape:
+                raise DamagedFile(path, f"holds {arrays[name].shape[0]} particles ({name}), the case makes "
+                                  f"{values.shape[0]}: it belongs to another case")  # fmt: skip
+        written, now = metadata.get("physics"), self.description.physics
+        if written is None or metadata.get("physics_sha256") == physics_hash(now):
+            return
+        for key in sorted(set(written) | set(now)):
+            if written.get(key) != now.get(key):
+                raise DamagedFile(path, f"written by a run with {key} = {written.get(key)!r}, the case now has "
+                                  f"{now.get(key)!r}: a resumed run continues the same physics (start a new "
+                                  f"run for new physics)")  # fmt: skip
 

@@ -60,9 +60,11 @@ FIELDS = (
     FieldSpec("wall_axis", "1", dtype="int", wall_data=True, doc="walls: axis of the wall normal"),
     FieldSpec("wall_surface", "m", wall_data=True, doc="walls: coordinate of the wall surface along wall_axis"),
     FieldSpec("wall_side", "1", wall_data=True, doc="walls: +1 if the fluid lies at larger coordinates, -1 smaller, 0 no image"),
-    FieldSpec("sound_speed", "m/s", permuted=False, checkpointed=False, doc="c_a from the EOS"),
-    FieldSpec("volume", "m^d", permuted=False, checkpointed=False, doc="V_a = m_a / rho_a"),
-    FieldSpec("pressure_term", "m^5/(kg s^2)", permuted=False, checkpointed=False,
+    # Derived, but checkpointed: the diagnostics row of a resumed run's first state reads
+    # them (the walls' P/rho^2 in the wall energy) before any pass recomputes them.
+    FieldSpec("sound_speed", "m/s", permuted=False, doc="c_a from the EOS"),
+    FieldSpec("volume", "m^d", permuted=False, doc="V_a = m_a / rho_a"),
+    FieldSpec("pressure_term", "m^5/(kg s^2)", permuted=False,
               doc="P_a / rho_a^2 with the shifted pressure P = p - p_ref + p_background"),
     # Rates are used by the first kick of the next step, before any reordering,
     # and cannot be recomputed from the state alone (they saw the predicted
