@@ -32,13 +32,14 @@ from rbcsph import __version__
 from rbcsph.config.case import CaseError, load_case
 from rbcsph.errors import UserError
 from rbcsph.output.files import plain
+from rbcsph.sweep.command import add_sweep_parser, run_sweep_command  # argparse only: Dask comes with a sweep
 
 # rbcsph.fluids.model imports Taichi (whose banner goes to stdout): it is imported
 # only once a case loaded, and its FluidError is looked up in _fluid_error.
 
 log = logging.getLogger("rbcsph")
 
-COMMANDS = ("run", "resume", "info", "render", "plot", "fit-eos")
+COMMANDS = ("run", "resume", "info", "render", "plot", "fit-eos", "sweep")
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -136,6 +137,7 @@ def _parser() -> argparse.ArgumentParser:
     fit.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
     fit.add_argument("--save", metavar="FILE.toml", help="write the fit as a case coefficient file")
     fit.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    add_sweep_parser(commands)
     return parser
 
 
@@ -471,6 +473,8 @@ def main(argv=None) -> int:
     try:
         if args.command in ("run", "resume"):
             return _run(args, resume=args.command == "resume")
+        if args.command == "sweep":
+            return run_sweep_command(args)
         if args.command == "info":
             return _info(args)
         if args.command == "fit-eos":

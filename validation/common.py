@@ -2,31 +2,33 @@
 their diagnostics, and writing a results JSON with the provenance of each number.
 
 Each case runs as its own ``python -m rbcsph run`` process (exactly what a user
-runs), single-threaded, ``--workers`` at a time. A run whose folder already holds
-a completed summary for the same command is not repeated, so a study that was
-stopped picks up where it left off.
+runs), single-threaded, ``--workers`` at a time, through the sweep engine
+(rbcsph/sweep/engine.py: a Dask LocalCluster). A run whose folder already holds a
+completed summary for the same command is not repeated, and an interrupted one resumes
+from its checkpoint, so a study that was stopped picks up where it left off. A run's
+console output is in ``logs/NAME.log`` beside its folder.
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import dataclasses
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from rbcsph.setup.lattice import default_smoothing_ratio
 
 ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:  # the studies use validation.reference, the steady Boussinesq solver
+# This checkout's rbcsph (not an installed one) and validation.reference, the steady
+# Boussinesq solver: before the first import of rbcsph.
+if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+from rbcsph.setup.lattice import default_smoothing_ratio  # noqa: E402
 CASES = ROOT / "cases"
 RESULTS = Path(__file__).resolve().parent / "results"
 FIGURES = ROOT / "docs" / "figures"
@@ -44,12 +46,9 @@ class CaseRun:
     overrides: dict
     out: Path
 
-    def command(self, threads: int) -> list[str]:
-        command = [sys.executable, "-m", "rbcsph", "run", str(self.case), "--out", str(self.out),
-                   "--threads", str(threads), "--no-progress"]  # fmt: skip
-        for key, value in self.overrides.items():
-            command += ["--set", f"{key}={_toml_value(value)}"]
-        return command
+    def override_list(self) -> list[str]:
+        """The overrides as the CLI's ``--set`` values (TOML literals)."""
+        return [f"{key}={_toml_value(value)}" for key, value in self.overrides.items()]
 
     @property
     def summary_path(self) -> Path:
@@ -82,34 +81,47 @@ def _toml_value(value) -> str:
     return repr(value)
 
 
-def execute(run: CaseRun, threads: int = 1) -> dict:
-    """Run one case unless it is done; returns its summary (raises if it failed)."""
-    if run.done():
+def _member(run: CaseRun, name: str):
+    from rbcsph.sweep.member import Member
+
+    return Member(name, str(run.case), tuple(run.override_list()), str(run.out))
+
+
+def _finished(run: CaseRun, row: dict) -> dict:
+    """A member's end as the studies report it: its summary, or a failure entry."""
+    if row["status"] == "completed":
+        marker = {"case": str(run.case), "overrides": run.overrides}
+        (run.out / "validation_command.json").write_text(json.dumps(marker))
+        print(f"  {run.name}: done in {row.get('process_seconds') or 0:.0f} s", flush=True)
         return run.summary()
-    run.out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    with (run.out / "log.txt").open("w") as log:
-        result = subprocess.run(run.command(threads), stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, check=False)
-    summary = run.summary() or {}
-    if result.returncode != 0:
-        raise RuntimeError(f"{run.name}: rbcsph exited with {result.returncode} (see {run.out / 'log.txt'})")
-    (run.out / "validation_command.json").write_text(json.dumps({"case": str(run.case), "overrides": run.overrides}))
-    print(f"  {run.name}: done in {time.perf_counter() - started:.0f} s", flush=True)
-    return summary
+    error = (f"{run.name}: rbcsph exited with {row.get('exit_code')} ({row['status']}: {row.get('reason')}; "
+             f"see {_member(run, run.name).log})")
+    print(f"  FAILED {error}", flush=True)
+    return {"status": "failed", "error": error}
 
 
 def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str, dict]:
-    """Run the cases ``workers`` at a time; failures are reported, not fatal."""
-    summaries = {}
-    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(execute, run, threads): run for run in runs}
-        for future in concurrent.futures.as_completed(futures):
-            run = futures[future]
-            try:
-                summaries[run.name] = future.result()
-            except RuntimeError as error:
-                print(f"  FAILED {error}", flush=True)
-                summaries[run.name] = {"status": "failed", "error": str(error)}
+    """Run the cases not done yet ``workers`` at a time (rbcsph/sweep/engine.py, one process
+    each, as ``rbcsph sweep`` does); failures are reported, not fatal. SIGINT / SIGTERM stop
+    the runs with a checkpoint and end the study (exit 130 / 143); the next start resumes them."""
+    from rbcsph.sweep.engine import EngineOptions, run_members
+
+    summaries, todo = {}, {}
+    for run in runs:
+        if run.done():
+            summaries[run.name] = run.summary()
+        elif str(run.out) not in {str(r.out) for r in todo.values()}:  # a run listed twice runs once
+            todo[f"{run.name}#{len(todo)}" if run.name in {r.name for r in todo.values()} else run.name] = run
+    # a folder holding another command's run is replaced, as a study always did (retry_failed, replace_other)
+    options = EngineOptions(threads=threads, workers=workers, retry_failed=True, replace_other=True, cwd=str(ROOT))
+
+    def finished(name, row):
+        summaries[todo[name].name] = _finished(todo[name], row)
+
+    outcome = run_members([_member(run, name) for name, run in todo.items()], options, on_finish=finished)
+    if outcome.signal is not None:
+        print(f"  {outcome.signal.name}: the study stopped; its runs resume from their checkpoints", flush=True)
+        raise SystemExit(outcome.exit_code)
     return summaries
 
 
@@ -125,10 +137,10 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 
 def provenance() -> dict:
-    from rbcsph.run.simulation import _git_commit
+    from rbcsph.run.summary import git_commit
 
     return {
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "machine": f"{platform.node()} {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}",
     }
