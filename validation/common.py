@@ -218,7 +218,8 @@ def nusselt_statistics(run: CaseRun, window_ff: float, steady_tolerance: float =
     for key in ("fluid_particles", "particles", "steps", "wall_seconds", "mach_max", "escaped_max"):
         row[key] = summary.get(key)
     row["particles_per_height"] = run.overrides.get("resolution.particles_per_height")
-    row["smoothing_ratio"] = run.overrides.get("resolution.smoothing_ratio", SMOOTHING_RATIO)
+    row["smoothing_ratio"] = summary.get("case_resolved", {}).get("resolution", {}).get(
+        "smoothing_ratio", run.overrides.get("resolution.smoothing_ratio", SMOOTHING_RATIO))  # the run's own h/dr
     return row
 
 

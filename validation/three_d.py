@@ -2,18 +2,21 @@
 
 cases/rbc3d_rolls.toml (periodic 2.0158 L x 1 L, Ra 5000, seeded rolls) must give the
 Nu of the 2-D two-roll state of the same cell, 2.1103 (validation/reference);
-cases/rbc3d_cube.toml (a cube with adiabatic side walls, Ra 1e4, from noise) is
-compared with the cube's onset Ra_c = 3389 (J. Phys. Soc. Jpn. 72, 197 (2003)) through
-its Nu. Both at the 3-D defaults (bcc, L/dr 12, h/dr 2.0), Nu averaged over the case's
-own window (the last quarter of 56 t_ff); the cube's onset from the growth rates of the
-kinetic energy at 0.9 and 1.1 Ra_c (as validation/box_onset.py). Reports the cost per
-particle-step.
+cases/rbc3d_cube.toml (a cube with adiabatic side walls, Ra 1e4, from noise) must give
+the Nu of the steady roll of the cube, the stable one with its axis parallel to a side
+wall, 1.94090 (validation/results/reference_cube.json, from validation/reference/cube.py);
+its roll axis is measured from the angular momentum of the final state. Both at the
+3-D defaults (bcc, L/dr 12, h/dr 2.0), Nu averaged over the case's own window (the last
+quarter of 56 t_ff). The cube's onset from the growth rates of the kinetic energy at
+0.9 and 1.1 x 3389 (J. Phys. Soc. Jpn. 72, 197 (2003); the reference solver: 3388.7),
+as validation/box_onset.py does. Reports the cost per particle-step.
 
     python validation/three_d.py
 """
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -21,10 +24,26 @@ import common
 import numpy as np
 from box_onset import fitted_rate
 
-CASES = {"rolls": (common.CASES / "rbc3d_rolls.toml", 2.1103), "cube": (common.CASES / "rbc3d_cube.toml", None)}
-#: The cube's onset with insulating side walls (J. Phys. Soc. Jpn. 72, 197 (2003)): one global roll.
+REFERENCE_CUBE = json.loads((common.RESULTS / "reference_cube.json").read_text())
+#: Nu of the 2-D two-roll cell and of the cube's stable roll (the reference solvers).
+CASES = {"rolls": (common.CASES / "rbc3d_rolls.toml", 2.1103),
+         "cube": (common.CASES / "rbc3d_cube.toml",
+                  round(REFERENCE_CUBE["states"]["side_parallel_seed"]["richardson"]["nu_bottom"]["value"], 5))}  # fmt: skip
+#: The cube's onset with insulating side walls (J. Phys. Soc. Jpn. 72, 197 (2003)): one global roll;
+#: the runs sit at 0.9 and 1.1 times it.
 CUBE_CRITICAL = 3389.0
+CUBE_CRITICAL_COMPUTED = round(REFERENCE_CUBE["onset"]["richardson"]["value"], 1)
 ONSET_FACTORS = (0.9, 1.1)
+
+
+def roll_axis_angle(run) -> float:
+    """Horizontal direction [deg] of the fluid's angular momentum about the cell centre in the
+    final state: 0 or 90 for a roll along a side wall, 45 or 135 along a diagonal."""
+    state = np.load(run.out / "checkpoint.npz")
+    fluid = state["kind"] == 0
+    position, velocity, mass = (state[name][fluid] for name in ("position", "velocity", "mass"))
+    momentum = np.sum(mass[:, None] * np.cross(position - position.mean(axis=0), velocity), axis=0)
+    return float(np.degrees(np.arctan2(momentum[1], momentum[0])) % 180.0)
 
 
 def cube_onset_run(factor: float, root):
@@ -56,11 +75,14 @@ def main(argv=None):
             row["nusselt_plates"] = plates
             if row["reference"]:
                 row["error"] = plates / row["reference"] - 1.0
+            if name == "cube":
+                row["roll_axis_angle_deg"] = roll_axis_angle(run)
         rows[name] = row
         print(name, row)
     onset_runs = [cube_onset_run(f, args.runs) for f in ONSET_FACTORS]
     common.execute_all(onset_runs, args.workers)
-    onset = {"reference_rayleigh_critical": CUBE_CRITICAL, "runs": []}
+    onset = {"reference_rayleigh_critical": CUBE_CRITICAL, "computed_rayleigh_critical": CUBE_CRITICAL_COMPUTED,
+             "runs": []}  # fmt: skip
     for factor, run in zip(ONSET_FACTORS, onset_runs):
         entry = {"rayleigh": factor * CUBE_CRITICAL, "status": (run.summary() or {}).get("status")}
         if entry["status"] == "completed":
@@ -71,6 +93,7 @@ def main(argv=None):
         slope, intercept = np.polyfit([r["rayleigh"] for r in done], [r["sigma"] for r in done], 1)
         onset["rayleigh_critical"] = float(-intercept / slope)
         onset["error"] = onset["rayleigh_critical"] / CUBE_CRITICAL - 1.0
+        onset["error_computed"] = onset["rayleigh_critical"] / CUBE_CRITICAL_COMPUTED - 1.0
     print("cube onset", onset)
     common.write_results(args.results / "three_d.json", {"study": "three_d", "runs": rows, "cube_onset": onset,
                                                          "study_wall_seconds": time.perf_counter() - started})
