@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from rbcsph.cli import main
@@ -223,6 +223,7 @@ FILES = ("checkpoint.npz", "diagnostics.csv", "particles.pvd", "particles_00000.
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@example(name="particles_00000.vtu", how="truncate", where=0.0, command="render")  # meshio exits on an empty file
 @given(name=st.sampled_from(FILES), how=st.sampled_from(["truncate", "flip", "delete"]),
        where=st.floats(0.0, 1.0), command=st.sampled_from(["resume", "plot", "render"]))  # fmt: skip
 def test_damaged_run_directories_get_an_answer(finished, tmp_path_factory, capsys, name, how, where, command):

@@ -28,6 +28,8 @@ Conventions
 
 from __future__ import annotations
 
+import contextlib
+import io
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -68,10 +70,11 @@ class Frame:
     def load(self) -> dict[str, np.ndarray]:
         """``points`` (N, 3) and every point-data array of the frame (DamagedFile if unreadable)."""
         try:
-            mesh = meshio.read(self.path, file_format="vtu")
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                mesh = meshio.read(self.path, file_format="vtu")  # (meshio prints its own errors)
         except FileNotFoundError:
             raise DamagedFile(self.path, "listed in the frame collection but missing") from None
-        except Exception as error:  # noqa: BLE001 - meshio and its XML/zlib readers raise many kinds
+        except (Exception, SystemExit) as error:  # noqa: BLE001 - meshio's readers raise many kinds, and exit on an empty file
             raise DamagedFile(self.path, f"damaged frame ({type(error).__name__})") from None
         data = {"points": np.asarray(mesh.points), **{k: np.asarray(v) for k, v in mesh.point_data.items()}}
         missing = [name for name in FRAME_ARRAYS if name not in data]
