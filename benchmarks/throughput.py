@@ -2,7 +2,7 @@
 
 One step = kick-drift, cell-list rebuild with reordering, density summation and
 EOS, the fused rates pass (pressure force, viscosity, conduction) and kick, on
-a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 2.2 dr in 2-D and 1.7 dr in 3-D,
+a jittered lattice in a periodic box (hexagonal in 2-D, bcc in 3-D, h = 2.2 dr in 2-D and 2.0 dr in 3-D,
 rbcsph's default smoothing ratio, isobaric linear-law fluid). Prints particle-steps per second and writes JSON.
 
     python benchmarks/throughput.py                 # the standard set, f64 and f32
@@ -165,7 +165,7 @@ def measure(dim: int, count: int, steps: int, chunks: int, smoothing_ratio: floa
 def worker(args) -> None:
     from rbcsph.config.runtime import init_taichi
 
-    init_taichi("cpu", args.precision, threads=args.threads)
+    init_taichi(args.arch, args.precision, threads=args.threads if args.arch == "cpu" else None)
     results = [measure(*parse_size(size), args.steps, args.chunks, args.smoothing_ratio, args.profile) for size in args.sizes]
     print(json.dumps(results))
 
@@ -175,10 +175,12 @@ def main(argv=None) -> int:
     parser.add_argument("--sizes", nargs="+", default=list(DEFAULT_SIZES), help="e.g. 2d:40000 3d:30000")
     parser.add_argument("--precision", nargs="+", default=["f64", "f32"], choices=["f64", "f32"])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--arch", default="cpu", choices=["cpu", "cuda", "vulkan"],
+                        help="Taichi arch (on a GPU the thread count is ignored)")
     parser.add_argument("--steps", type=int, default=20, help="steps per timed chunk")
     parser.add_argument("--chunks", type=int, default=5, help="timed chunks (best is reported)")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved repetitions (A B A B)")
-    parser.add_argument("--smoothing-ratio", type=float, help="h/dr (default: rbcsph's, 2.2 in 2-D and 1.7 in 3-D)")
+    parser.add_argument("--smoothing-ratio", type=float, help="h/dr (default: rbcsph's, 2.2 in 2-D and 2.0 in 3-D)")
     parser.add_argument("--profile", default="bare", choices=PROFILES, help="pair terms (see PROFILES)")
     parser.add_argument("--quick", action="store_true", help="tiny sizes, one thread, f64: a smoke run")
     parser.add_argument("--output", type=Path, default=RESULTS / "throughput.json")
@@ -196,13 +198,14 @@ def main(argv=None) -> int:
     for round_index in range(args.rounds):
         for precision in args.precision:
             for threads in args.threads:
-                command = [sys.executable, __file__, "--worker", "--precision", precision, "--threads", str(threads),
+                command = [sys.executable, __file__, "--worker", "--arch", args.arch, "--precision", precision,
+                           "--threads", str(threads),
                            "--steps", str(args.steps), "--chunks", str(args.chunks), "--profile", args.profile,
                            *(["--smoothing-ratio", str(args.smoothing_ratio)] if args.smoothing_ratio else []),
                            "--sizes", *args.sizes]  # fmt: skip
                 output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
                 for result in json.loads(output.strip().splitlines()[-1]):
-                    result.update(precision=precision, threads=threads, round=round_index)
+                    result.update(precision=precision, threads=threads, round=round_index, arch=args.arch)
                     key = (result["dim"], result["particles"], precision, threads)
                     if key not in best or result["particle_steps_per_second"] > best[key]["particle_steps_per_second"]:
                         best[key] = result
@@ -217,7 +220,7 @@ def main(argv=None) -> int:
     runs = list(best.values())
     report = {
         "benchmark": "full rbcsph step, periodic box, jittered lattice, h/dr "
-        + (f"{args.smoothing_ratio:g}" if args.smoothing_ratio else "default (2.2 in 2-D, 1.7 in 3-D)")
+        + (f"{args.smoothing_ratio:g}" if args.smoothing_ratio else "default (2.2 in 2-D, 2.0 in 3-D)")
         + f", pair terms '{args.profile}'",
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
         "load_average": os.getloadavg(),

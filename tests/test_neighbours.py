@@ -182,3 +182,22 @@ def test_walls_carry_their_state_through_the_reordering():
     np.testing.assert_array_equal(particles.get("kind"), kind[moved])
     for offset, name in enumerate(names):
         np.testing.assert_array_equal(particles.get(name)[walls], moved[walls] + 0.25 * offset, err_msg=name)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_parallel_sort_gives_the_serial_order(dim):
+    """The cell-list sort that other archs use (atomics, prefix sum, per-cell insertion sort)
+    puts the particles in exactly the serial counting sort's order, so the GPU path's
+    passes see the same neighbour order as the CPU's."""
+    lower, upper = (0.0,) * dim, (1.0,) + (0.9,) * (dim - 1)
+    periodic = (True,) + (False,) * (dim - 1)
+    position = np.random.default_rng(dim).random((COUNT, dim)) * np.asarray(upper)
+    orders = []
+    for parallel in (False, True):
+        particles = ParticleSet(dim, COUNT)
+        particles.set("position", position)
+        cells = CellList(dim, lower, upper, periodic, SUPPORT, COUNT, parallel_sort=parallel)
+        cells.build(particles)
+        orders.append((cells.order.to_numpy(), cells.start.to_numpy(), particles.get("position")))
+    for serial, parallel in zip(*orders):
+        np.testing.assert_array_equal(serial, parallel)

@@ -132,13 +132,17 @@ def test_periodic_3d_box_two_step_conduction(box_3d):
 
 @pytest.mark.parametrize("arch, once", [("cpu", True), ("cuda", False)])
 def test_default_is_pairs_once_on_the_cpu_only(arch, once, box_3d, monkeypatch):
-    """The stripes are a few long serial loops: the CPU default, not a GPU's."""
+    """The stripes are a few long serial loops: the CPU default, not a GPU's (whose path,
+    gather loops and the parallel sort, RBCSPH_DEVICE_PATH=1 also selects on the CPU)."""
     import dataclasses
 
-    import rbcsph.physics.passes
+    import rbcsph.config.runtime as runtime
 
-    settings = dataclasses.replace(rbcsph.config.runtime.current_settings(), arch=arch)
-    monkeypatch.setattr(rbcsph.physics.passes, "current_settings", lambda: settings)
+    monkeypatch.setattr(runtime, "_current", dataclasses.replace(runtime.current_settings(), arch=arch))
     physics = box_3d.physics
     made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
     assert made.pairs_once is once
+    monkeypatch.undo()
+    monkeypatch.setenv("RBCSPH_DEVICE_PATH", "1")
+    made = Physics(box_3d.particles, box_3d.cells, physics.kernel, physics.eos, physics.transport, physics.options)
+    assert made.pairs_once is False

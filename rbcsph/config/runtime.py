@@ -82,6 +82,17 @@ def init_taichi(
     return _current
 
 
+def device_path() -> bool:
+    """Whether the passes take the code path of a GPU: gather loops instead of the CPU's
+    pairs-once stripes, and the parallel cell-list sort. On for every arch but the CPU,
+    and on the CPU with RBCSPH_DEVICE_PATH=1 (to test that path without a GPU)."""
+    import os
+
+    if _current is not None and _current.arch != "cpu":
+        return True
+    return os.environ.get("RBCSPH_DEVICE_PATH", "") == "1"
+
+
 def current_settings() -> RuntimeSettings | None:
     """The settings of the live Taichi runtime, or None before :func:`init_taichi`."""
     return _current

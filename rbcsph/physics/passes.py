@@ -16,7 +16,7 @@ Equation numbers refer to the thesis.
 
 import taichi as ti
 
-from rbcsph.config.runtime import current_settings, serial_loops
+from rbcsph.config.runtime import device_path, serial_loops
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.physics.pair_terms import PairTerms
 from rbcsph.physics.side_walls import MirrorSideWalls
@@ -78,8 +78,7 @@ class Physics(PairTerms):
         # only: the stripes are a few long serial loops, right for a few CPU threads but
         # not for a GPU's thousands (there the gather loops stay; untested on a GPU).
         if pairs_once is None:
-            settings = current_settings()
-            pairs_once = settings is None or settings.arch == "cpu"
+            pairs_once = not device_path()
         self.pairs_once = bool(pairs_once)
         # One scalar field per component of the rates accumulator (the density pass uses
         # the first two): j's side of each pair, when pairs are visited once.

@@ -29,7 +29,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from rbcsph.config.runtime import serial_loops
+from rbcsph.config.runtime import device_path, serial_loops
 
 
 @ti.func
@@ -45,6 +45,8 @@ X_SUBDIVISION = 4
 #: them at a time (see CellList.for_each_particle_in_stripes): at most this many
 #: stripes per half, for balance between threads.
 STRIPES_PER_PHASE = 8
+#: Cells per block of the parallel sort's prefix sum.
+SCAN_BLOCK = 256
 STRIPE_SLOT = 1024
 
 
@@ -73,7 +75,8 @@ class CellList:
         candidates outside the support (the passes cost per candidate).
     """
 
-    def __init__(self, dim, lower, upper, periodic, support, capacity, x_subdivision=X_SUBDIVISION):
+    def __init__(self, dim, lower, upper, periodic, support, capacity, x_subdivision=X_SUBDIVISION,
+                 parallel_sort: bool | None = None):  # fmt: skip
         if dim not in (2, 3):
             raise ValueError(f"cell lists support dim 2 or 3, got {dim}")
         self.dim = dim
@@ -119,6 +122,13 @@ class CellList:
         self.fill = ti.field(ti.i32, self.cell_count)
         self.cell_of_particle = ti.field(ti.i32, capacity)
         self.order = ti.field(ti.i32, capacity)
+        # The sort: serial on the CPU (a few threads gain nothing there), parallel elsewhere
+        # (a GPU's single thread would serialise the whole step); both give the same order.
+        if parallel_sort is None:
+            parallel_sort = device_path()
+        self.parallel_sort = bool(parallel_sort)
+        self.scan_blocks = -(-self.cell_count // SCAN_BLOCK)
+        self.block_start = ti.field(ti.i32, self.scan_blocks + 1) if self.parallel_sort else None
 
     def __repr__(self):
         return f"CellList(cells={self.cells}, cell_size={self.cell_size}, periodic={self.periodic})"
@@ -186,14 +196,66 @@ class CellList:
             self.order[self.fill[c]] = i
             self.fill[c] += 1
 
+    # The parallel counting sort: cell counts by atomics, a two-level prefix sum (block
+    # sums in parallel, the few block offsets serially), an atomic scatter, then each
+    # cell's entries sorted by particle index: the serial sort's order exactly.
+    @ti.kernel
+    def _count(self, position: ti.template()):
+        for i in range(self.capacity):
+            self.cell_of_particle[i] = self.linear_index(self.cell_coordinates(position[i]))
+        for c in range(self.cell_count):
+            self.fill[c] = 0
+        for i in range(self.capacity):
+            ti.atomic_add(self.fill[self.cell_of_particle[i]], 1)
+        for b in range(self.scan_blocks):
+            total = 0
+            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.cell_count)):
+                total += self.fill[c]
+            self.block_start[b + 1] = total
+
+    @ti.kernel
+    def _offsets(self):
+        ti.loop_config(serialize=True)
+        for b in range(self.scan_blocks):
+            if b == 0:
+                self.block_start[0] = 0
+            self.block_start[b + 1] += self.block_start[b]
+
+    @ti.kernel
+    def _scatter(self):
+        for b in range(self.scan_blocks):
+            offset = self.block_start[b]
+            for c in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, self.cell_count)):
+                self.start[c] = offset
+                offset += self.fill[c]
+                self.fill[c] = self.start[c]
+        self.start[self.cell_count] = self.capacity
+        for i in range(self.capacity):
+            self.order[ti.atomic_add(self.fill[self.cell_of_particle[i]], 1)] = i
+        for c in range(self.cell_count):  # insertion sort: a cell holds a few dozen particles
+            for k in range(self.start[c] + 1, self.start[c + 1]):
+                value, j = self.order[k], k - 1
+                while j >= self.start[c] and self.order[j] > value:
+                    self.order[j + 1] = self.order[j]
+                    j -= 1
+                self.order[j + 1] = value
+
+    def _sort(self, position) -> None:
+        if self.parallel_sort:
+            self._count(position)
+            self._offsets()
+            self._scatter()
+        else:
+            self._bin(position)
+
     def build(self, particles) -> None:
         """Bin ``particles`` and permute their fields into cell order."""
-        self._bin(particles.position)
+        self._sort(particles.position)
         particles.permute(self.order)
 
     def rebin(self, particles) -> None:
         """Bin ``particles`` without permuting them (a checkpoint's, already in its own order)."""
-        self._bin(particles.position)
+        self._sort(particles.position)
 
     # -- pairs-once passes in stripes ---------------------------------------------------
     @ti.func
