@@ -24,12 +24,12 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
 from rbcsph import __version__
 from rbcsph.config.case import CaseError, load_case
+from rbcsph.console import EXIT_SIGNAL, Progress, Signals, duration
 from rbcsph.errors import UserError
 from rbcsph.output.files import plain
 from rbcsph.sweep.command import add_sweep_parser, run_sweep_command  # argparse only: Dask comes with a sweep
@@ -40,7 +40,6 @@ from rbcsph.sweep.command import add_sweep_parser, run_sweep_command  # argparse
 log = logging.getLogger("rbcsph")
 
 COMMANDS = ("run", "resume", "info", "render", "plot", "fit-eos", "sweep")
-EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 def _fluid_error(exc: BaseException) -> bool:
@@ -174,85 +173,6 @@ def _overrides(args) -> list[str]:
     return [*args.set, *extra]
 
 
-def _duration(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "n/a"
-    if seconds < 120:
-        return f"{seconds:.3g} s"
-    return f"{seconds / 60:.3g} min" if seconds < 7200 else f"{seconds / 3600:.3g} h"
-
-
-class _Progress:
-    """``progress(record)`` callback: a tqdm bar over simulated time, or a compact
-    line every ~10 % (of t_end, or of max_steps when that comes first)."""
-
-    def __init__(self, sim, bar: bool):
-        control, s = sim.control, sim.solver
-        self.t_end, self.max_steps, self.last = control.t_end, control.max_steps, None
-        self.started, self.start_step = time.perf_counter(), s.step_count
-        self.mark = math.floor(10 * self._fraction(s.time, s.step_count)) + 1
-        self.bar = None
-        if bar:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=self.t_end, initial=s.time, file=sys.stderr, dynamic_ncols=True,
-                            bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} s [{elapsed}<{remaining}{postfix}]")
-
-    def _fraction(self, t: float, step: int) -> float:
-        return max(t / self.t_end, step / self.max_steps if self.max_steps else 0.0)
-
-    def __call__(self, record: dict) -> None:
-        self.last = record
-        if self.bar is not None:
-            self.bar.update(record["time"] - self.bar.n)
-            self.bar.set_postfix(Nu_bottom=f"{record['nusselt_bottom']:.3f}", Nu_top=f"{record['nusselt_top']:.3f}",
-                                 Mach=f"{record['mach_max']:.3f}", escaped=record["escaped"], refresh=False)
-            return
-        fraction = self._fraction(record["time"], record["step"])
-        if fraction * 10 >= self.mark * (1 - 1e-9):
-            self.mark = math.floor(10 * fraction + 1e-9) + 1
-            print(f"{100 * fraction:3.0f} %  step {record['step']}  t = {record['time']:.4g} s  "
-                  f"Nu_bottom {record['nusselt_bottom']:.3f}  Nu_top {record['nusselt_top']:.3f}  "
-                  f"Mach {record['mach_max']:.3f}  escaped {record['escaped']}  "
-                  f"[{_duration(time.perf_counter() - self.started)}]", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-class _Interrupted(Exception):
-    """SIGINT or SIGTERM during set-up (compiling, settling): nothing to finish first."""
-
-
-class _Signals:
-    """SIGINT/SIGTERM during set-up (``immediate``) end it at once; during the run they set
-    a flag that ``Simulation.run`` polls after each step, and a second signal aborts at
-    once. The previous handlers come back on exit."""
-
-    def __init__(self):
-        self.received, self._old, self.immediate = None, {}, True
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():  # signal() works only there
-            for number in EXIT_SIGNAL:
-                self._old[number] = signal.signal(number, self._handle)
-        return self
-
-    def _handle(self, number, frame):
-        if self.immediate:
-            self.received = signal.Signals(number)
-            raise _Interrupted(number)
-        if self.received is not None:
-            raise KeyboardInterrupt
-        self.received = signal.Signals(number)
-        log.info("%s: stopping after the current step (again to abort)", self.received.name)
-
-    def __exit__(self, *exc):
-        for number, handler in self._old.items():
-            signal.signal(number, handler)
-
-
 # -- commands -------------------------------------------------------------------------------
 def _simulation(args, resume: bool, held: contextlib.ExitStack):
     """The run to start or continue, its folder locked in ``held``; a bad case, override or
@@ -303,7 +223,7 @@ def _interrupted_in_set_up(args, resume: bool, received) -> int:
 
 
 def _run(args, resume: bool) -> int:
-    with _Signals() as signals, contextlib.ExitStack() as held:
+    with Signals() as signals, contextlib.ExitStack() as held:
         try:
             sim = _simulation(args, resume, held)
         except Exception:  # noqa: BLE001 - Taichi may wrap the interruption (while compiling)
@@ -321,7 +241,7 @@ def _run_loop(args, sim, signals) -> int:
     print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
           f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
     start_step = sim.solver.step_count
-    progress = _Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
+    progress = Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
     started = time.perf_counter()
     try:
         summary = sim.run(progress=progress, stop=lambda: signals.received is not None)
@@ -355,7 +275,7 @@ def _report(summary: dict, steps: int, wall: float, last: dict | None) -> None:
     """The end of a completed run: speed and the mean Nusselt numbers (or the last row's)."""
     rate = steps * summary["particles"] / wall if wall > 0 else math.nan
     print(f"{summary['status']}: step {summary['steps']}, t = {summary['time']:.6g} / {summary['t_end']:g} s, "
-          f"{steps} steps in {_duration(wall)} ({rate:.3g} particle-steps/s)")
+          f"{steps} steps in {duration(wall)} ({rate:.3g} particle-steps/s)")
     if summary.get("nusselt_bottom_mean") is not None:
         print(f"mean Nu (t >= {summary['average_window_start']:.4g} s): bottom {summary['nusselt_bottom_mean']:.4f}, "
               f"top {summary['nusselt_top_mean']:.4f}, volume {summary['nusselt_volume_mean']:.4f}")
@@ -387,7 +307,7 @@ def _info(args) -> int:
         ("compression g L/c^2", f"{info['compression']:.3g}"),
         ("dt", f"{info['dt']:.4g} s ({info['dt_constraint']})"),
         ("steps", f"{info['steps']} (t_end = {info['t_end']:g} s)"),
-        ("estimated wall time", _duration(info["estimated_wall_seconds"])),
+        ("estimated wall time", duration(info["estimated_wall_seconds"])),
     ]
     ratios = [(label, info["property_contrasts"].get(key, {}).get("ratio")) for label, key in
               (("rho", "density"), ("mu", "viscosity"), ("lambda", "conductivity"), ("c_p", "heat_capacity_p"))]
