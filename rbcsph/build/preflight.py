@@ -103,14 +103,7 @@ def check_time_step(case, fluid, limits: Limits) -> None:
     if n.dt is not None:
         limits_by = {"numerics.dt": n.dt}
     which = min(limits_by, key=limits_by.get)
-    dt = limits_by[which]
-    steps = case.run.t_end / dt if dt > 0 else math.inf
-    if not (dt > 0 and math.isfinite(steps)):
-        raise UserError(f"{case.name}: the time step underflows ({dt:.3g} s, set by {which})")
-    if min(steps, case.run.max_steps or math.inf) > MAX_STEPS and not limits.force:
-        raise UserError(f"{case.name}: {steps:.3g} steps of {dt:.3g} s (set by {which}) to run.t_end = "
-                        f"{case.run.t_end:g} s, more than {MAX_STEPS:.0e}: shorten run.t_end or change those keys "
-                        f"(--force runs it anyway)")  # fmt: skip
+    check_steps(case, limits_by[which], which, limits)
 
 
 def check_perturbation(case, fluid) -> None:
@@ -154,11 +147,15 @@ def check_memory(case, geometry, limits: Limits) -> None:
                         f"cell.aspect_ratio")  # fmt: skip
 
 
-def check_steps(case, steps: float, dt: float, limits: Limits) -> None:
-    """A step count that no run finishes, unless forced."""
-    if not (math.isfinite(dt) and dt > 0):
-        raise UserError(f"{case.name}: the time step comes out as {dt:.4g} s: check numerics.*, cell.height")
+def check_steps(case, dt: float, which: str, limits: Limits) -> None:
+    """A time step ``dt`` [s] (set by ``which``) that underflows, or more than MAX_STEPS
+    steps to run.t_end (or run.max_steps) unless forced: both refused naming what sets it.
+    Checked on the estimate of check_time_step, and again on the built solver's dt (the
+    force limit, which no estimate has, may be the smaller)."""
+    steps = case.run.t_end / dt if dt > 0 else math.inf
+    if not (dt > 0 and math.isfinite(steps)):
+        raise UserError(f"{case.name}: the time step underflows ({dt:.3g} s, set by {which})")
     if min(steps, case.run.max_steps or math.inf) > MAX_STEPS and not limits.force:
-        raise UserError(f"{case.name}: {steps:.3g} steps of {dt:.3g} s to run.t_end = {case.run.t_end:g} s (more "
-                        f"than {MAX_STEPS:.0e}): shorten run.t_end or lower numerics.sound_speed_factor (--force "
-                        f"runs it anyway)")  # fmt: skip
+        raise UserError(f"{case.name}: {steps:.3g} steps of {dt:.3g} s (set by {which}) to run.t_end = "
+                        f"{case.run.t_end:g} s, more than {MAX_STEPS:.0e}: shorten run.t_end or change those keys "
+                        f"(--force runs it anyway)")  # fmt: skip

@@ -60,7 +60,7 @@ def build_simulation(case, output=None, write: bool = True, initialise: bool = T
         settings = solver_settings(case, geometry, fluid, state.reference_pressure)
         solver = Solver(settings, fluid.eos, fluid.transport, state.particles)
         solver.adjust_masses(state.density_at, uniform=True)
-    preflight.check_steps(case, case.run.t_end / solver.dt, solver.dt, limits)
+    preflight.check_steps(case, solver.dt, f"the solver's {solver.dt_constraint} limit", limits)
     simulation = Simulation(solver, fluid, geometry, plate, CellDiagnostics(solver, fluid, geometry, plate),
                             _description(case, geometry, fluid), run_control(case), health_settings(case),
                             Path(output if output is not None else case.output.directory), write,
