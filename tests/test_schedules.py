@@ -42,3 +42,20 @@ def test_schedules_run_in_order():
     schedules.after_step(sim)
     schedules.run_all(sim)
     assert calls == ["a", "b", "a", "b"]
+
+
+def test_next_due_is_the_first_step_an_action_is_due():
+    """The solver may run next_due's steps, or to the first step that reaches its time, and
+    no action falls due in between: the due steps are those of asking after every step."""
+    times = [(s, 0.3 * s) for s in range(1, 41)]
+    for schedule in (EverySteps(7), EveryTime(1.0), EveryTime(1.0, every=3)):
+        expected = due_steps(schedule, times)
+        schedules = Schedules([Scheduled("x", schedule, None)])
+        schedule.start(0, 0.0)
+        found, step = [], 0
+        while step < len(times):
+            steps, stop = schedules.next_due(step, 0.3 * step)
+            step = min(step + steps, next((s for s, t in times if s > step and t >= stop), len(times)))
+            if schedule.due(step, 0.3 * step):
+                found.append(step)
+        assert found == expected, schedule

@@ -71,6 +71,7 @@ class Physics(PairTerms):
         self.side_walls = None
         if side_wall_planes and options.side_wall_heat == "mirror" and options.conduction == "pairwise":
             self.side_walls = MirrorSideWalls(self, side_wall_planes)
+        self.has_side_walls = self.side_walls is not None  # (Taichi scope has no "is")
         self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
         # Each pair evaluated once, both particles written (CellList.for_each_pair_once,
         # in stripes for threads); False: gather loops, each pair seen from both sides
@@ -135,6 +136,10 @@ class Physics(PairTerms):
 
     @ti.kernel
     def _density_stripes(self, phase: ti.i32):
+        self.density_stripes_loops(phase)
+
+    @ti.func
+    def density_stripes_loops(self, phase):
         # The sums are zero here: fields start at zero and _density_from_sums clears
         # what it reads. Wall particles visit their pairs too: a fluid-wall pair may
         # be theirs to visit.
@@ -181,6 +186,10 @@ class Physics(PairTerms):
 
     @ti.kernel
     def update_heat_flux(self):
+        self.heat_flux_loops()
+
+    @ti.func
+    def heat_flux_loops(self):
         p = self.particles
         ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
@@ -221,6 +230,10 @@ class Physics(PairTerms):
 
     @ti.kernel
     def _rates_stripes(self, phase: ti.i32):
+        self.rates_stripes_loops(phase)
+
+    @ti.func
+    def rates_stripes_loops(self, phase):
         self.cells.for_each_particle_in_stripes(self._rates_once, self._rates_from_sums, ti.static(self._partner),
                                                 phase)  # sums zero here
 
@@ -264,6 +277,18 @@ class Physics(PairTerms):
 
 
 
+
+    @ti.func
+    def compute_loops(self):
+        """:meth:`compute` in Taichi scope, on the pairs-once path (the stripe phases in order)."""
+        for phase in range(self.cells.phases):
+            self.density_stripes_loops(phase)
+        if ti.static(self.options.conduction == "two_step"):
+            self.heat_flux_loops()
+        for phase in range(self.cells.phases):
+            self.rates_stripes_loops(phase)
+        if ti.static(self.has_side_walls):
+            self.side_walls.conduct_loops()
 
     def compute(self) -> None:
         """Density and state, then rates; the particles must be in cell order."""

@@ -97,6 +97,10 @@ class MirrorSideWalls:
     def conduct(self):
         """Add the image pairs' heat to the entropy rates of the fluid and the plates
         (after the rates pass)."""
+        self.conduct_loops()
+
+    @ti.func
+    def conduct_loops(self):
         p = self.particles
         ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):

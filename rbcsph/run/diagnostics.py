@@ -78,31 +78,33 @@ class CellDiagnostics:
                 outside |= (position[:, d] < -tolerance[d]) | (position[:, d] > g.widths[d] + tolerance[d])
         return outside & (kind == FLUID)
 
+    #: The fields a record reads, in one launch (rbcsph.sph.particles.ParticleSet.get_many).
+    FIELDS = ("identity", "entropy_rate", "density", "position", "sound_speed")
+
     def record(self) -> dict:
         s = self.solver
-        p = s.particles
-        totals = s.totals()
-        kind = p.get("kind")
-        identity = p.get("identity")
-        plate = self.plate_by_identity[identity]
+        f = s.particles.get_many(s.TOTALS_FIELDS + self.FIELDS)
+        totals = s.totals(f)
+        kind = f["kind"]
+        plate = self.plate_by_identity[f["identity"]]
         fluid = kind == FLUID
-        temperature = p.get("temperature")
-        heat_rate = temperature * p.get("entropy_rate")  # T dS/dt [W], heat received
+        temperature = f["temperature"]
+        heat_rate = temperature * f["entropy_rate"]  # T dS/dt [W], heat received
         heat_from_bottom = -float(np.sum(heat_rate[(plate < 0) & (kind == ISOTHERMAL_WALL)]))
         heat_to_top = float(np.sum(heat_rate[(plate > 0) & (kind == ISOTHERMAL_WALL)]))
-        velocity = p.get("velocity")[fluid]
-        volume = (p.get("mass") / p.get("density"))[fluid]
+        velocity = f["velocity"][fluid]
+        volume = (f["mass"] / f["density"])[fluid]
         t_fluid = temperature[fluid]
         t_mean = np.sum(volume * t_fluid) / np.sum(volume)
         convective = np.sum(volume * velocity[:, -1] * (t_fluid - t_mean)) / np.sum(volume)
         scale = self.fluid.diffusivity * self.fluid.temperature_difference / self.geometry.height
         # Mean T of the mid-height slab |z - L/2| < L/20 (non-Boussinesq centre shift).
-        z = p.get("position")[fluid, -1]
+        z = f["position"][fluid, -1]
         centre = np.abs(z - 0.5 * self.geometry.height) < 0.05 * self.geometry.height
         centre_temperature = float(np.sum(volume[centre] * t_fluid[centre]) / np.sum(volume[centre])) if centre.any() else np.nan
         speed = np.sqrt(np.sum(velocity * velocity, axis=1))
         u_rms = np.sqrt(np.sum(volume * speed**2) / np.sum(volume))
-        max_sound = float(np.max(p.get("sound_speed")[fluid]))
+        max_sound = float(np.max(f["sound_speed"][fluid]))
         return {
             "step": s.step_count,
             "time": float(s.time),
@@ -123,7 +125,7 @@ class CellDiagnostics:
             "mach_max": float(speed.max()) / max_sound,
             "max_speed": float(speed.max()),
             "min_pair_distance": s.physics.closest_pair_distance() / self.geometry.spacing,
-            "escaped": int(np.count_nonzero(self.escaped(p.get("position"), kind))),
+            "escaped": int(np.count_nonzero(self.escaped(f["position"], kind))),
         }
 
     def plate_heat(self) -> dict:

@@ -30,6 +30,11 @@ class EverySteps:
     def due(self, step: int, time: float) -> bool:
         return step % self.steps == 0
 
+    def next_due(self, step: int, time: float) -> tuple[float, float]:
+        """(steps from ``step`` to the next step that is due, inf): the solver may run that many
+        steps before :meth:`due` is asked again."""
+        return self.steps - step % self.steps, math.inf
+
 
 @dataclass
 class EveryTime:
@@ -47,10 +52,18 @@ class EveryTime:
         self.index = math.floor(time / self.interval + 1e-9)
 
     def due(self, step: int, time: float) -> bool:
-        if time < (self.index + 1) * self.interval * (1 - TIME_TOLERANCE):
+        if time < self._next_time():
             return False
         self.index += 1
         return self.index % self.every == 0
+
+    def next_due(self, step: int, time: float) -> tuple[float, float]:
+        """(inf, the time from which :meth:`due` counts the next output time): the solver may
+        run until the first step that reaches it."""
+        return math.inf, self._next_time()
+
+    def _next_time(self) -> float:
+        return (self.index + 1) * self.interval * (1 - TIME_TOLERANCE)
 
 
 @dataclass
@@ -88,6 +101,15 @@ class Schedules:
         """Every action, whatever its schedule (the initial state of a fresh run)."""
         for entry in self.entries:
             entry.action(simulation)
+
+    def next_due(self, step: int, time: float) -> tuple[float, float]:
+        """How far the solver may run before a schedule must be asked again: (steps, the
+        time whose first step reaches it); inf where nothing limits it."""
+        steps, stop = math.inf, math.inf
+        for entry in self.entries:
+            entry_steps, entry_stop = entry.schedule.next_due(step, time)
+            steps, stop = min(steps, entry_steps), min(stop, entry_stop)
+        return steps, stop
 
     def after_step(self, simulation) -> None:
         s = simulation.solver

@@ -105,10 +105,7 @@ class Simulation:
             if fresh:
                 self.schedules.run_all(self)  # the initial state: row, check, frame, checkpoint
             while self._continues():
-                if s.time + s.dt > self.control.t_end:
-                    s.dt = self.control.t_end - s.time
-                s.step()
-                self.schedules.after_step(self)
+                self.advance_to_next_action()
                 if stop is not None and stop():
                     interrupted = True
                     break
@@ -126,6 +123,17 @@ class Simulation:
             for action in self.at_end:
                 action(self)
         return summary
+
+    def advance_to_next_action(self) -> None:
+        """The steps up to the next one after which a scheduled action is due (or the end),
+        without Python in between where the solver fuses steps (rbcsph.sph.fused_steps);
+        then the actions that are due."""
+        s, c = self.solver, self.control
+        steps, t_stop = self.schedules.next_due(s.step_count, s.time)
+        if c.max_steps is not None:
+            steps = min(steps, c.max_steps - s.step_count)
+        s.advance(steps, c.t_end, t_stop)
+        self.schedules.after_step(self)
 
     def _continues(self) -> bool:
         c, s = self.control, self.solver

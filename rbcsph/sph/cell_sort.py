@@ -18,6 +18,11 @@ class CellSort:
 
     @ti.kernel
     def _bin(self, position: ti.template()):
+        self.bin_loops(position)
+
+    @ti.func
+    def bin_loops(self, position: ti.template()):
+        """The serial counting sort (:attr:`order`, :attr:`start`) in Taichi scope."""
         ti.loop_config(serialize=self.serial_loops)
         for i in range(self.capacity):
             self.cell_of_particle[i] = self.linear_index(self.cell_coordinates(position[i]))

@@ -58,6 +58,14 @@ class TimeStepLimits:
 
 EXTREMA_BLOCK = 1024  # particles per partial reduction of the time-step extrema
 
+#: The constraints that can set dt, in the order of time_step's candidates.
+CONSTRAINTS = ("acoustic", "viscous", "heat", "force", "fixed")
+FIXED_CONSTRAINT = CONSTRAINTS.index("fixed")
+
+
+def non_finite_error(count) -> FloatingPointError:
+    return FloatingPointError(f"{int(count)} fluid particles have a NaN or Inf velocity or density")
+
 
 @ti.data_oriented
 class VelocityVerlet:
@@ -79,6 +87,12 @@ class VelocityVerlet:
         self.h = float(smoothing_length)
         self.limits = limits
         self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
+        # The limits' factors times h (or h^2), multiplied in Python's order: time_step and
+        # next_time_step then give the same dt.
+        self._acoustic_factor = limits.cfl * self.h
+        self._viscous_factor = limits.viscous * self.h * self.h
+        self._heat_factor = limits.heat * self.h * self.h
+        self.fixed_dt = float(limits.fixed_dt or 0.0)  # 0: adaptive
         # [max |v|^2, max c, max |a|^2, min rho/mu, min rho c_V/lambda, non-finite count], per block and in all
         self._blocks = -(-particles.count // EXTREMA_BLOCK)
         self._block_extrema = ti.Vector.field(6, float, self._blocks)
@@ -89,6 +103,10 @@ class VelocityVerlet:
         """v += dt/2 a, S += dt/2 dS/dt, x += dt v (fluid), and the predictions
         v*, S* for the rates; plates integrate S too, which records the heat they
         exchange (T_w dS_w)."""
+        self.kick_drift_loops(dt)
+
+    @ti.func
+    def kick_drift_loops(self, dt):
         p = self.particles
         ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
@@ -103,6 +121,10 @@ class VelocityVerlet:
 
     @ti.kernel
     def kick(self, dt: float):
+        self.kick_loops(dt)
+
+    @ti.func
+    def kick_loops(self, dt):
         p = self.particles
         ti.loop_config(serialize=self.serial_loops)
         for i in range(p.count):
@@ -113,7 +135,14 @@ class VelocityVerlet:
                 p.entropy[i] += 0.5 * dt * p.entropy_rate[i]
 
     @ti.kernel
-    def _reduce_extrema(self) -> ti.types.vector(6, float):
+    def _reduce_extrema(self) -> ti.types.vector(6, ti.f64):
+        # Returned by value: cheaper than a to_numpy() of the field every step. The type is
+        # f64, not ``float``: a return type is built when this module is imported, and
+        # ``float`` then means f32 if that is before ti.init (the extrema were rounded so).
+        return ti.cast(self.extrema_loops(), ti.f64)
+
+    @ti.func
+    def extrema_loops(self):
         # Extrema per block of particles, then over the blocks: max/min are exact
         # and order independent, so dt is reproducible, and no particle pays an
         # atomic compare-exchange (docs/performance.md, "Atomic `+=`, `atomic_max` and `atomic_min`").
@@ -156,7 +185,6 @@ class VelocityVerlet:
         result = self._extrema[None]
         result[0] = ti.sqrt(result[0])
         result[2] = ti.sqrt(result[2])
-        # Returned by value: cheaper than a to_numpy() of the field every step.
         return result
 
     def extrema(self) -> dict[str, float]:
@@ -177,16 +205,35 @@ class VelocityVerlet:
             return self.limits.fixed_dt, "fixed"
         e = self.extrema()
         if e["non_finite"]:
-            raise FloatingPointError(f"{e['non_finite']} fluid particles have a NaN or Inf velocity or density")
+            raise non_finite_error(e["non_finite"])
         h = self.h
-        candidates = {
-            "acoustic": self.limits.cfl * h / max(e["max_sound_speed"] + e["max_speed"], 1e-300),
-            "viscous": self.limits.viscous * h * h * e["min_density_over_viscosity"],
-            "heat": self.limits.heat * h * h * e["min_density_heat_capacity_over_conductivity"],
-            "force": self.limits.force * math.sqrt(h / max(e["max_acceleration"], 1e-300)),
-        }
+        candidates = dict(zip(CONSTRAINTS, (
+            self._acoustic_factor / max(e["max_sound_speed"] + e["max_speed"], 1e-300),
+            self._viscous_factor * e["min_density_over_viscosity"],
+            self._heat_factor * e["min_density_heat_capacity_over_conductivity"],
+            self.limits.force * math.sqrt(h / max(e["max_acceleration"], 1e-300)),
+        )))  # fmt: skip
         constraint = min(candidates, key=candidates.get)
         dt = candidates[constraint]
         if not np.isfinite(dt) or dt <= 0:
             raise FloatingPointError(f"time step is {dt} (limits: {candidates}); the state has NaN or Inf")
         return dt, constraint
+
+    @ti.func
+    def next_time_step(self):
+        """:meth:`time_step` in Taichi scope, the same operations in the same order (so the
+        same dt, bitwise): (dt, index of the constraint in CONSTRAINTS, non-finite count).
+        dt is not checked here; the caller stops on a non-finite count or dt <= 0."""
+        dt, constraint, bad = 0.0, FIXED_CONSTRAINT, 0.0
+        if ti.static(self.fixed_dt > 0.0):
+            dt = self.fixed_dt
+        else:
+            e = self.extrema_loops()
+            bad = e[5]
+            dt, constraint = self._acoustic_factor / ti.max(e[1] + e[0], 1e-300), 0
+            candidates = ti.Vector([self._viscous_factor * e[3], self._heat_factor * e[4],
+                                    self.limits.force * ti.sqrt(self.h / ti.max(e[2], 1e-300))])  # fmt: skip
+            for k in ti.static(range(3)):
+                if candidates[k] < dt:  # strict: the first of equal limits, as min() picks it
+                    dt, constraint = candidates[k], k + 1
+        return dt, constraint, bad

@@ -115,6 +115,9 @@ class ParticleSet:
         self.specs = {spec.name: spec for spec in FIELDS}
         for spec in FIELDS:
             setattr(self, spec.name, self._allocate(spec))
+        self._fields = tuple(getattr(self, spec.name) for spec in FIELDS)
+        self._float_dtype = np.float64 if self.mass.dtype == ti.f64 else np.float32
+        self._field_index = {spec.name: k for k, spec in enumerate(FIELDS)}
         # The permutation into cell order gathers every moved field into its own
         # scratch copy in one parallel loop and copies back in a second: two
         # kernel tasks per step instead of two per field (at small N the task
@@ -140,6 +143,38 @@ class ParticleSet:
     def get(self, name: str) -> np.ndarray:
         """A copy of one field as a NumPy array (in the current particle order)."""
         return getattr(self, name).to_numpy()[: self.count]
+
+    def get_many(self, names) -> dict[str, np.ndarray]:
+        """Copies of several fields (as :meth:`get`), in one kernel launch: a diagnostics row
+        reads a dozen, and at small N each launch costs more than its copy."""
+        names = tuple(names)
+        indices = tuple(self._field_index[name] for name in names)
+        widths = [self.dim if FIELDS[k].shape == "vector" else 1 for k in indices]
+        table = np.empty((self.count, sum(widths)), dtype=np.float64)
+        self._export(table, indices)
+        values, column = {}, 0
+        for name, index, width in zip(names, indices, widths):
+            block = table[:, column:column + width]
+            column += width
+            dtype = np.int32 if FIELDS[index].dtype == "int" else self._float_dtype
+            values[name] = (block if width > 1 else block[:, 0]).astype(dtype)
+        return values
+
+    @ti.kernel
+    def _export(self, table: ti.types.ndarray(), indices: ti.template()):
+        # Every field as f64 (i32 and f32 convert exactly), one column per component.
+        ti.loop_config(serialize=self.serial_loops)
+        for i in range(self.count):
+            column = 0
+            for k in ti.static(indices):
+                field = ti.static(self._fields[k])
+                if ti.static(FIELDS[k].shape == "vector"):
+                    for d in ti.static(range(self.dim)):
+                        table[i, column + d] = ti.cast(field[i][d], ti.f64)
+                    column += self.dim
+                else:
+                    table[i, column] = ti.cast(field[i], ti.f64)
+                    column += 1
 
     def set(self, name: str, values) -> None:
         field = getattr(self, name)
@@ -174,6 +209,10 @@ class ParticleSet:
         Keeping particles in cell order makes neighbours near in memory; a
         shuffled order is 2-3x slower (docs/performance.md, "Cell order and contiguous row ranges").
         """
+        self.permute_loops(order)
+
+    @ti.func
+    def permute_loops(self, order: ti.template()):
         ti.loop_config(serialize=self.serial_loops)
         for k in range(self.count):
             for field, scratch in ti.static(zip(self._moved, self._scratch)):

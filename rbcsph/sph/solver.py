@@ -11,16 +11,22 @@ tests and benchmarks drive directly::
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from rbcsph.sph.integrator import TimeStepLimits, VelocityVerlet
+from rbcsph.sph.fused_steps import FusedSteps
+from rbcsph.sph.integrator import TimeStepLimits, VelocityVerlet, non_finite_error
 from rbcsph.sph.kernel import WendlandC2
 from rbcsph.sph.cell_list import CellList
 from rbcsph.sph.particles import ADIABATIC_WALL, FLUID, ISOTHERMAL_WALL, ParticleSet
 from rbcsph.physics.options import PhysicsOptions
 from rbcsph.physics.passes import Physics
+
+
+#: Most steps of one fused launch: an interrupt (Ctrl-C) waits for the launch to end.
+FUSED_STEPS_PER_LAUNCH = 64
 
 
 @dataclass(frozen=True)
@@ -110,6 +116,11 @@ class Solver:
         if self.physics.side_walls is not None:
             self._insulated = (kind_of(particles, count) == ISOTHERMAL_WALL) & beyond_side_walls(position, planes)
         self.integrator = VelocityVerlet(self.particles, self.cells, eos, settings.smoothing_length, settings.time_step)
+        # Serial loops (one thread, or few particles) and the pairs-once passes: the steps
+        # run several to a launch.
+        self.fused = None
+        if self.physics.pairs_once and self.cells.serial_loops and not self.cells.parallel_sort:
+            self.fused = FusedSteps(self.particles, self.cells, self.physics, self.integrator)
         self.time = 0.0
         self.step_count = 0
         self.dt = 0.0
@@ -223,6 +234,9 @@ class Solver:
     # -- stepping ----------------------------------------------------------------------------------
     def step(self) -> None:
         """One velocity-Verlet step with the current dt, then the next dt."""
+        self.advance(1)
+
+    def _step_by_launches(self) -> None:
         dt = self.dt
         self.integrator.kick_drift(dt)
         self.cells.build(self.particles)
@@ -232,17 +246,43 @@ class Solver:
         self.step_count += 1
         self.dt, self.dt_constraint = self.integrator.time_step()
 
+    def advance(self, max_steps: int, t_end: float = math.inf, t_stop: float = math.inf) -> int:
+        """Up to ``max_steps`` steps while the time is before ``t_end`` (the last step
+        shortened to land on it), ending after the first step that reaches ``t_stop``
+        (an output time). Returns the number of steps taken.
+
+        With serial loops the steps run in launches of at most FUSED_STEPS_PER_LAUNCH
+        (rbcsph.sph.fused_steps); otherwise one step is a launch per pass.
+        """
+        done = 0
+        while done < max_steps and self.time < t_end * (1 - 1e-12):
+            if self.fused is None:
+                if self.time + self.dt > t_end:
+                    self.dt = t_end - self.time
+                self._step_by_launches()
+                done += 1
+                if self.time >= t_stop:
+                    break
+                continue
+            budget = min(max_steps - done, FUSED_STEPS_PER_LAUNCH)
+            steps, self.time, dt, constraint, bad = self.fused.advance(budget, self.time, self.dt, t_end, t_stop)
+            self.step_count += steps
+            done += steps
+            if bad:
+                raise non_finite_error(bad)
+            self.dt, self.dt_constraint = dt, constraint
+            if not (np.isfinite(dt) and dt > 0):
+                self.integrator.time_step()  # raises, naming the limits
+            if self.time >= t_stop:
+                break
+        return done
+
     def run(self, steps: int | None = None, until: float | None = None) -> None:
         """Advance ``steps`` steps, or until the time reaches ``until`` (the last
         step is shortened to land on it)."""
         if steps is None and until is None:
             raise ValueError("give steps or until")
-        done = 0
-        while (steps is None or done < steps) and (until is None or self.time < until * (1 - 1e-12)):
-            if until is not None and self.time + self.dt > until:
-                self.dt = until - self.time
-            self.step()
-            done += 1
+        self.advance(steps if steps is not None else math.inf, until if until is not None else math.inf)
 
     # -- inspection -------------------------------------------------------------------------------
     def get(self, name: str, original_order: bool = True) -> np.ndarray:
@@ -254,17 +294,23 @@ class Solver:
         result[self.particles.get("identity")] = values
         return result
 
-    def totals(self) -> dict[str, float]:
-        """Conserved and monitored totals (NumPy sums: reproducible)."""
+    #: The fields :meth:`totals` reads.
+    TOTALS_FIELDS = ("kind", "mass", "velocity", "entropy", "temperature")
+
+    def totals(self, fields: dict | None = None) -> dict[str, float]:
+        """Conserved and monitored totals (NumPy sums: reproducible); ``fields``: the
+        TOTALS_FIELDS already read (``particles.get_many``), in the current order."""
         p = self.particles
-        kind = p.get("kind")
+        if fields is None:
+            fields = p.get_many(self.TOTALS_FIELDS)
+        kind = fields["kind"]
         fluid = kind == FLUID
         plates = kind == ISOTHERMAL_WALL
-        mass = p.get("mass")
-        velocity = p.get("velocity")
+        mass = fields["mass"]
+        velocity = fields["velocity"]
         energy = self.physics.energy_terms()
-        entropy = p.get("entropy")
-        heat_to_plates = float(np.sum(p.get("temperature")[plates] * entropy[plates]))
+        entropy = fields["entropy"]
+        heat_to_plates = float(np.sum(fields["temperature"][plates] * entropy[plates]))
         totals = {
             "time": self.time,
             "mass": float(np.sum(mass[fluid])),
