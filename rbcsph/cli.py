@@ -240,6 +240,8 @@ def _run_loop(args, sim, signals) -> int:
         print(f"warning: {text}", file=sys.stderr)
     print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
           f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
+    print(f"predicted wall time {duration(info['predicted_wall_seconds'])} "
+          f"({info['measured_seconds_per_step'] * 1e3:.3g} ms per step, measured on this machine now)")
     start_step = sim.solver.step_count
     progress = Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
     started = time.perf_counter()
@@ -289,7 +291,9 @@ def _info(args) -> int:
     _init_taichi(args)
     from rbcsph.build import build_simulation
 
-    info = build_simulation(case, write=False).info()
+    # Built as the run would be (its frames, renders and checkpoints are timed too), but never
+    # run: nothing is written to its output folder.
+    info = build_simulation(case).info()
     if args.json:
         print(json.dumps(plain(info, finite=True), indent=2, allow_nan=False))
         return 0
@@ -307,7 +311,8 @@ def _info(args) -> int:
         ("compression g L/c^2", f"{info['compression']:.3g}"),
         ("dt", f"{info['dt']:.4g} s ({info['dt_constraint']})"),
         ("steps", f"{info['steps']} (t_end = {info['t_end']:g} s)"),
-        ("estimated wall time", duration(info["estimated_wall_seconds"])),
+        ("predicted wall time", f"{duration(info['predicted_wall_seconds'])} "
+                                f"({info['measured_seconds_per_step'] * 1e3:.3g} ms per step, measured)"),
     ]
     ratios = [(label, info["property_contrasts"].get(key, {}).get("ratio")) for label, key in
               (("rho", "density"), ("mu", "viscosity"), ("lambda", "conductivity"), ("c_p", "heat_capacity_p"))]

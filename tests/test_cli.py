@@ -17,7 +17,7 @@ CASES = sorted((ROOT / "cases").glob("*.toml"))
 QUICKSTART = ROOT / "cases" / "quickstart.toml"
 TINY = ["--set", "resolution.particles_per_height=12", "--set", "initial.settle_time=0.5"]
 INFO_KEYS = ("rayleigh", "prandtl", "particles", "free_fall_time", "diffusion_time", "sound_speed", "dt", "steps",
-             "estimated_wall_seconds")
+             "predicted_wall_seconds", "measured_seconds_per_step")
 
 
 @pytest.fixture
@@ -158,7 +158,7 @@ def test_run_failure_exits_1(tmp_path, capsys, monkeypatch):
 
         def info(self):
             return {"case": "x", "particles": 1, "rayleigh": 1.0, "prandtl": 1.0, "dt": 1.0, "dt_constraint": "fixed",
-                    "steps": 1, "warnings": ["coarse"]}
+                    "steps": 1, "predicted_wall_seconds": 1.0, "measured_seconds_per_step": 1e-3, "warnings": ["coarse"]}
 
         def run(self, progress=None, stop=None):
             self.output.mkdir(exist_ok=True)  # the CLI made it for its lock

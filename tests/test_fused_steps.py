@@ -69,3 +69,19 @@ def test_a_non_finite_state_stops_the_fused_steps(periodic):
     with pytest.raises(FloatingPointError, match="NaN or Inf"):
         fused.advance(10)
 
+
+def test_the_wall_time_measurement_leaves_the_run_bitwise_unchanged():
+    """``info`` and ``run`` time a run's own steps before it starts (rbcsph.run.timing) and
+    put its state back: the run then continues exactly as one that was not measured."""
+    from rbcsph.run.timing import measure_run_cost
+
+    measured, plain = (build_simulation(standard_case(), write=False) for _ in range(2))
+    cost = measure_run_cost(measured, seconds=0.05)
+    assert cost.steps_measured > 0 and cost.seconds_per_step > 0
+    assert set(cost.seconds_per_action) == {"diagnostics", "health"} and cost.seconds_per_action["diagnostics"] > 0
+    assert measured.solver.step_count == 0 and measured.solver.time == 0.0
+    for sim in (measured, plain):
+        sim.solver.advance(40)
+    for name in ("position", "velocity", "entropy", "entropy_rate"):
+        assert np.array_equal(measured.solver.get(name), plain.solver.get(name)), name
+    assert measured.solver.dt == plain.solver.dt

@@ -217,10 +217,13 @@ class Simulation:
 
         return run_summary(self)
 
-    def info(self) -> dict:
+    def info(self, predict: bool = True) -> dict:
+        """:func:`rbcsph.run.summary.run_info`; ``predict``: with the wall time predicted from
+        a short measurement of this run's steps (the state is restored after it)."""
         from rbcsph.run.summary import run_info
+        from rbcsph.run.timing import measure_run_cost
 
-        return run_info(self)
+        return run_info(self, measure_run_cost(self) if predict else None)
 
     # -- checkpoints -------------------------------------------------------------------------
     def save_checkpoint(self, path=None) -> Path:

@@ -15,11 +15,6 @@ from rbcsph.sph.particles import FLUID
 #: Smallest pair distance over dr below which a run is reported as clumped: two
 #: particles that close have lost the kernel's repulsion (W'(0) = 0) and may stick.
 CLUMPING_LIMIT = 0.1
-#: Cost model of ``info``'s wall-time estimate (benchmarks/throughput.py, one thread of a
-#: 2-core machine; docs/performance.md): seconds per particle-step by dimension, plus
-#: the fixed cost of a step.
-SECONDS_PER_PARTICLE_STEP = {2: 0.9e-6, 3: 6.0e-6}
-SECONDS_PER_STEP = 1.5e-3
 
 
 def git_commit() -> str | None:
@@ -41,14 +36,15 @@ def clumping_warning(closest: float | None) -> str | None:
             f"numerics.lennard_jones (the repulsive core), or raise the resolution")  # fmt: skip
 
 
-def run_info(sim) -> dict:
-    """Particle counts, dimensionless numbers, time scales, dt and cost estimate."""
+def run_info(sim, cost=None) -> dict:
+    """Particle counts, dimensionless numbers, time scales, dt and, with ``cost`` (a
+    :class:`rbcsph.run.timing.RunCost`), the predicted wall time."""
     kind = sim.solver.particles.get("kind")
     fluid, d, control = sim.fluid, sim.description, sim.control
     dt, constraint = sim.solver.dt, sim.solver.dt_constraint
-    steps = math.ceil(control.t_end / dt)
+    steps = math.ceil(max(control.t_end - sim.solver.time, 0.0) / dt)  # still to run (a resumed run)
     if control.max_steps is not None:
-        steps = min(steps, control.max_steps)
+        steps = min(steps, control.max_steps - sim.solver.step_count)
     n = int(kind.size)
     speed_estimate = 0.3 * fluid.free_fall_velocity  # |v|max ~ 0.3 U_ff (docs/physics.md §4.4)
     info = {
@@ -68,8 +64,11 @@ def run_info(sim) -> dict:
         "dt_constraint": constraint,
         "steps": steps,
         "t_end": control.t_end,
-        "estimated_wall_seconds": steps * (n * SECONDS_PER_PARTICLE_STEP[d.dim] + SECONDS_PER_STEP),
     }
+    if cost is not None:
+        info["measured_seconds_per_step"] = cost.seconds_per_step
+        info["predicted_wall_seconds"] = cost.run_seconds(sim, steps)
+        info["measured_seconds_per_action"] = dict(cost.seconds_per_action)
     info["warnings"] = warnings(info, d.height, d.spacing)
     return info
 
