@@ -55,6 +55,32 @@ def unpack(revision: str, name: str, folder: Path) -> None:
         path.write_text(text.replace('"rbcsph.', f'"{name}.'))
 
 
+def add_pair_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments every A/B benchmark takes: the two revisions, the thread counts and
+    the worker's hidden flags."""
+    parser.add_argument("revision_a", help="git revision (or WORKTREE)")
+    parser.add_argument("revision_b", help="git revision (or WORKTREE)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--packages", help=argparse.SUPPRESS)
+
+
+def paired_workers(script, args, arguments):
+    """Both revisions unpacked, then ``script --worker`` once per thread count (Taichi's
+    thread count is fixed per process): yields (threads, the worker's last JSON line)."""
+    with tempfile.TemporaryDirectory() as folder:
+        for name, revision in zip(NAMES, (args.revision_a, args.revision_b)):
+            unpack(revision, name, Path(folder))
+        for threads in args.threads:
+            command = [sys.executable, str(script), args.revision_a, args.revision_b, "--worker", "--packages", folder,
+                       "--threads", str(threads), *arguments]  # fmt: skip
+            result = subprocess.run(command, capture_output=True, text=True)
+            if result.returncode != 0:
+                print(result.stderr[-3000:], file=sys.stderr)
+                raise SystemExit(1)
+            yield threads, json.loads(result.stdout.strip().splitlines()[-1])
+
+
 def worker(args) -> None:
     import importlib
 
@@ -107,9 +133,7 @@ def worker(args) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("revision_a", help="git revision (or WORKTREE)")
-    parser.add_argument("revision_b", help="git revision (or WORKTREE)")
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    add_pair_arguments(parser)
     parser.add_argument("--dim", type=int, default=2, choices=[2, 3])
     parser.add_argument("--particles", type=int, default=80000)
     parser.add_argument("--smoothing-ratio", type=float, default=1.5)
@@ -118,8 +142,6 @@ def main(argv=None) -> int:
     parser.add_argument("--samples", type=int, default=60, help="A B pairs")
     parser.add_argument("--steps", type=int, default=2, help="steps per sample")
     parser.add_argument("--output", type=Path, default=RESULTS / "ab_step.json")
-    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--packages", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         args.threads = args.threads[0]
@@ -128,26 +150,16 @@ def main(argv=None) -> int:
     report = {"revision_a": args.revision_a, "revision_b": args.revision_b, "dim": args.dim,
               "smoothing_ratio": args.smoothing_ratio,
               "profile": args.profile, "precision": args.precision, "runs": []}  # fmt: skip
-    with tempfile.TemporaryDirectory() as folder:
-        for name, revision in zip(NAMES, (args.revision_a, args.revision_b)):
-            unpack(revision, name, Path(folder))
-        for threads in args.threads:
-            command = [sys.executable, __file__, "--worker", "--packages", folder, "--threads", str(threads),
-                       "--dim", str(args.dim), "--particles", str(args.particles),
-                       "--smoothing-ratio", str(args.smoothing_ratio), "--profile", args.profile,
-                       "--precision", args.precision, "--samples", str(args.samples), "--steps", str(args.steps),
-                       args.revision_a, args.revision_b]  # fmt: skip
-            result = subprocess.run(command, capture_output=True, text=True)
-            if result.returncode != 0:
-                print(result.stderr[-3000:], file=sys.stderr)
-                return 1
-            run = json.loads(result.stdout.strip().splitlines()[-1])
-            report["runs"].append(run)
-            r = run["ratio_b_over_a"]
-            print(f"threads={threads} {args.dim}-D N={run['particles']}: step time B/A median {r['p50']:.3f} "
-                  f"(quartiles {r['p25']:.3f}-{r['p75']:.3f}) over {run['samples']} pairs; "
-                  f"A {run['ms_per_step_a']['p50']:.2f} ms, B {run['ms_per_step_b']['p50']:.2f} ms median; "
-                  f"density differs by {run['max_density_difference']:.1e}", flush=True)  # fmt: skip
+    arguments = ["--dim", str(args.dim), "--particles", str(args.particles), "--smoothing-ratio", str(args.smoothing_ratio),
+                 "--profile", args.profile, "--precision", args.precision, "--samples", str(args.samples),
+                 "--steps", str(args.steps)]  # fmt: skip
+    for threads, run in paired_workers(__file__, args, arguments):
+        report["runs"].append(run)
+        r = run["ratio_b_over_a"]
+        print(f"threads={threads} {args.dim}-D N={run['particles']}: step time B/A median {r['p50']:.3f} "
+              f"(quartiles {r['p25']:.3f}-{r['p75']:.3f}) over {run['samples']} pairs; "
+              f"A {run['ms_per_step_a']['p50']:.2f} ms, B {run['ms_per_step_b']['p50']:.2f} ms median; "
+              f"density differs by {run['max_density_difference']:.1e}", flush=True)  # fmt: skip
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(report, indent=1) + "\n")
     print(f"wrote {args.output}")

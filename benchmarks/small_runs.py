@@ -18,15 +18,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ab_step import NAMES, unpack
+from ab_step import NAMES, add_pair_arguments, paired_workers
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).with_name("results")
@@ -94,15 +92,11 @@ def intercept(runs, key: str) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("revision_a", help="git revision (or WORKTREE)")
-    parser.add_argument("revision_b", help="git revision (or WORKTREE)")
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    add_pair_arguments(parser)
     parser.add_argument("--aspect-ratios", type=float, nargs="+", default=list(ASPECT_RATIOS))
     parser.add_argument("--samples", type=int, default=8, help="A B pairs per size")
     parser.add_argument("--steps", type=int, default=200, help="steps per sample")
     parser.add_argument("--output", type=Path, default=RESULTS / "small_runs.json")
-    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--packages", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         args.threads = args.threads[0]
@@ -110,30 +104,21 @@ def main(argv=None) -> int:
         return 0
     report = {"revision_a": args.revision_a, "revision_b": args.revision_b, "case": "cases/quickstart.toml",
               "samples": args.samples, "steps_per_sample": args.steps, "results": []}  # fmt: skip
-    with tempfile.TemporaryDirectory() as folder:
-        for name, revision in zip(NAMES, (args.revision_a, args.revision_b)):
-            unpack(revision, name, Path(folder))
-        for threads in args.threads:
-            command = [sys.executable, __file__, args.revision_a, args.revision_b, "--worker", "--packages", folder,
-                       "--threads", str(threads), "--samples", str(args.samples), "--steps", str(args.steps),
-                       "--aspect-ratios", *map(str, args.aspect_ratios)]  # fmt: skip
-            result = subprocess.run(command, capture_output=True, text=True)
-            if result.returncode != 0:
-                print(result.stderr[-3000:], file=sys.stderr)
-                return 1
-            run = json.loads(result.stdout.strip().splitlines()[-1])
-            for version in ("a", "b"):
-                fixed, per_particle = intercept(run["runs"], f"ms_per_step_{version}")
-                run[f"fixed_ms_per_step_{version}"], run[f"ns_per_particle_step_{version}"] = fixed, per_particle
-            report["results"].append(run)
-            for r in run["runs"]:
-                print(f"threads={threads} N={r['particles']:6d}: A {r['ms_per_step_a']:7.3f} ms "
-                      f"({r['million_particle_steps_per_second_a']:.2f} M/s), B {r['ms_per_step_b']:7.3f} ms "
-                      f"({r['million_particle_steps_per_second_b']:.2f} M/s), B/A {r['ratio_b_over_a']:.3f}",
-                      flush=True)  # fmt: skip
-            print(f"threads={threads}: fixed cost per step A {run['fixed_ms_per_step_a']:.3f} ms, "
-                  f"B {run['fixed_ms_per_step_b']:.3f} ms; per particle-step A {run['ns_per_particle_step_a']:.0f} "
-                  f"ns, B {run['ns_per_particle_step_b']:.0f} ns", flush=True)  # fmt: skip
+    arguments = ["--samples", str(args.samples), "--steps", str(args.steps), "--aspect-ratios",
+                 *map(str, args.aspect_ratios)]  # fmt: skip
+    for threads, run in paired_workers(__file__, args, arguments):
+        for version in ("a", "b"):
+            fixed, per_particle = intercept(run["runs"], f"ms_per_step_{version}")
+            run[f"fixed_ms_per_step_{version}"], run[f"ns_per_particle_step_{version}"] = fixed, per_particle
+        report["results"].append(run)
+        for r in run["runs"]:
+            print(f"threads={threads} N={r['particles']:6d}: A {r['ms_per_step_a']:7.3f} ms "
+                  f"({r['million_particle_steps_per_second_a']:.2f} M/s), B {r['ms_per_step_b']:7.3f} ms "
+                  f"({r['million_particle_steps_per_second_b']:.2f} M/s), B/A {r['ratio_b_over_a']:.3f}",
+                  flush=True)  # fmt: skip
+        print(f"threads={threads}: fixed cost per step A {run['fixed_ms_per_step_a']:.3f} ms, "
+              f"B {run['fixed_ms_per_step_b']:.3f} ms; per particle-step A {run['ns_per_particle_step_a']:.0f} "
+              f"ns, B {run['ns_per_particle_step_b']:.0f} ns", flush=True)  # fmt: skip
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(report, indent=1) + "\n")
     print(f"wrote {args.output}")
