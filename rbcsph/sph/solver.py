@@ -264,7 +264,7 @@ class Solver:
                 if self.time >= t_stop:
                     break
                 continue
-            budget = min(max_steps - done, FUSED_STEPS_PER_LAUNCH)
+            budget = int(min(max_steps - done, FUSED_STEPS_PER_LAUNCH))
             steps, self.time, dt, constraint, bad = self.fused.advance(budget, self.time, self.dt, t_end, t_stop)
             self.step_count += steps
             done += steps
@@ -273,6 +273,7 @@ class Solver:
             self.dt, self.dt_constraint = dt, constraint
             if not (np.isfinite(dt) and dt > 0):
                 self.integrator.time_step()  # raises, naming the limits
+                raise FloatingPointError(f"time step is {dt}; the state has NaN or Inf")
             if self.time >= t_stop:
                 break
         return done
