@@ -20,5 +20,6 @@ run closed_boxes.py
 run box_onset.py
 run three_d.py
 run helium_cells.py
+run sound_speed.py
 echo "== particle_noise.py $(date +%T)"
 python particle_noise.py --study-runs "${RUNS:-../runs/validation}"
