@@ -81,6 +81,14 @@ def paired_workers(script, args, arguments):
             yield threads, json.loads(result.stdout.strip().splitlines()[-1])
 
 
+def write_report(path: Path, report: dict) -> int:
+    """The benchmark's JSON, written; the exit status 0."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=1) + "\n")
+    print(f"wrote {path}")
+    return 0
+
+
 def worker(args) -> None:
     import importlib
 
@@ -160,10 +168,7 @@ def main(argv=None) -> int:
               f"(quartiles {r['p25']:.3f}-{r['p75']:.3f}) over {run['samples']} pairs; "
               f"A {run['ms_per_step_a']['p50']:.2f} ms, B {run['ms_per_step_b']['p50']:.2f} ms median; "
               f"density differs by {run['max_density_difference']:.1e}", flush=True)  # fmt: skip
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.output}")
-    return 0
+    return write_report(args.output, report)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ab_step import NAMES, add_pair_arguments, paired_workers
+from ab_step import NAMES, add_pair_arguments, paired_workers, write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).with_name("results")
@@ -119,10 +119,7 @@ def main(argv=None) -> int:
         print(f"threads={threads}: fixed cost per step A {run['fixed_ms_per_step_a']:.3f} ms, "
               f"B {run['fixed_ms_per_step_b']:.3f} ms; per particle-step A {run['ns_per_particle_step_a']:.0f} "
               f"ns, B {run['ns_per_particle_step_b']:.0f} ns", flush=True)  # fmt: skip
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(report, indent=1) + "\n")
-    print(f"wrote {args.output}")
-    return 0
+    return write_report(args.output, report)
 
 
 if __name__ == "__main__":
