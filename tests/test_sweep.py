@@ -141,8 +141,10 @@ def _member_process(directory: Path):
 
 def test_local_sweep_resumes_a_killed_member_and_a_stopped_sweep(tmp_path):
     out = tmp_path / "sweep"
-    command = sweep_command(out, "--vary", "run.max_steps=20,2000", "--workers", "2")
-    short, long = out / "run.max_steps=20", out / "run.max_steps=2000"
+    # The long member must still be running when it is killed and when the sweep is stopped:
+    # 20,000 steps (a few seconds at 285 particles), t_end beyond them.
+    command = sweep_command(out, "--vary", "run.max_steps=20,20000", "--set", "run.t_end=20", "--workers", "2")
+    short, long = out / "run.max_steps=20", out / "run.max_steps=20000"
     log = open(tmp_path / "sweep.log", "w")
 
     # 1. The long member is SIGKILLed mid-run: the short one completes, the sweep says so (exit 1).
@@ -153,8 +155,8 @@ def test_local_sweep_resumes_a_killed_member_and_a_stopped_sweep(tmp_path):
     assert sweep.wait(timeout=120) == 1, (tmp_path / "sweep.log").read_text()
     state = json.loads((out / "sweep_state.json").read_text())["members"]
     assert state["run.max_steps=20"]["status"] == "completed"
-    assert state["run.max_steps=2000"]["status"] == "interrupted"
-    assert "SIGKILL" in state["run.max_steps=2000"]["reason"]
+    assert state["run.max_steps=20000"]["status"] == "interrupted"
+    assert "SIGKILL" in state["run.max_steps=20000"]["reason"]
     kept = (short / "summary.json").stat().st_mtime_ns
 
     # 2. Re-run: the long member resumes; SIGTERM to the sweep stops it with a checkpoint (exit 143).
@@ -165,23 +167,23 @@ def test_local_sweep_resumes_a_killed_member_and_a_stopped_sweep(tmp_path):
     assert sweep.wait(timeout=120) == 143, (tmp_path / "sweep.log").read_text()
     summary = json.loads((long / "summary.json").read_text())
     assert summary["status"] == "interrupted" and (long / "checkpoint.npz").exists()
-    assert json.loads((out / "sweep_state.json").read_text())["members"]["run.max_steps=2000"]["status"] == \
+    assert json.loads((out / "sweep_state.json").read_text())["members"]["run.max_steps=20000"]["status"] == \
         "interrupted"
 
     # 3. Re-run to the end: the short member is kept, the long one completes without a repeated row.
-    (tmp_path / "ref.csv").write_text("run.max_steps,made up\n20,1.0\n2000,1.5\n")
+    (tmp_path / "ref.csv").write_text("run.max_steps,made up\n20,1.0\n20000,1.5\n")
     done = subprocess.run([*command, "--reference", str(tmp_path / "ref.csv")], stdout=log, stderr=subprocess.STDOUT,
                           cwd=tmp_path, timeout=300)
     log.close()
     assert done.returncode == 0, (tmp_path / "sweep.log").read_text()
     assert (short / "summary.json").stat().st_mtime_ns == kept
     steps = _steps(long)
-    assert steps == sorted(set(steps)) and steps[-1] == 2000
-    attempts = (out / "logs" / "run.max_steps=2000.log").read_text()
+    assert steps == sorted(set(steps)) and steps[-1] == 20000
+    attempts = (out / "logs" / "run.max_steps=20000.log").read_text()
     assert attempts.count("== rbcsph sweep: fresh") == 1 and attempts.count("== rbcsph sweep: resume") == 2
     rows = json.loads((out / "sweep.json").read_text())["rows"]
     assert [(r["member"], r["status"], r["steps"]) for r in rows] == [("run.max_steps=20", "completed", 20),
-                                                                     ("run.max_steps=2000", "completed", 2000)]
+                                                                     ("run.max_steps=20000", "completed", 20000)]
     assert all(r["nusselt_bottom"] > 0.9 and r["particles"] == 285 for r in rows)
     assert (out / "sweep.csv").read_text().count("\n") == 3 and (out / "sweep_nusselt.png").exists()
 
