@@ -1,14 +1,14 @@
 """Several velocity-Verlet steps in one kernel launch, for runs whose loops are serial.
 
-A step is ten kernel launches (kick-drift, sort, permutation, two stripe phases of each
-pass, kick, the time-step extrema) and a dt computed in Python. Below
+Step by step, a step is ten kernel launches (kick-drift, sort, permutation, two stripe
+phases of each pass, kick, the time step) with Python between them. Below
 PARALLEL_MIN_PARTICLES, or on one thread, every particle loop runs serially anyway
 (rbcsph.config.runtime.serial_loops), and the launches and the Python between them
 were most of a small run's step (docs/performance.md, "Small runs"). Here the same
 Taichi functions run inside one serial ``while`` loop: each step, its time step
-(:meth:`rbcsph.sph.integrator.VelocityVerlet.next_time_step`, the same operations as
-the Python one) and the landing on an end time, until a step budget, an end time or a
-stop time is reached. The result equals the step-by-step path to round-off
+(:meth:`rbcsph.sph.integrator.VelocityVerlet.next_time_step`, which the step-by-step
+path launches too) and the landing on an end time, until a step budget, an end time
+or a stop time is reached. The result equals the step-by-step path to round-off
 (tests/test_fused_steps.py).
 """
 

@@ -15,7 +15,6 @@ scheme is the plain symplectic velocity Verlet.
 """
 
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,8 +86,7 @@ class VelocityVerlet:
         self.h = float(smoothing_length)
         self.limits = limits
         self.serial_loops = serial_loops(particles.count)  # one CPU thread or few particles: no thread-pool dispatch
-        # The limits' factors times h (or h^2), multiplied in Python's order: time_step and
-        # next_time_step then give the same dt.
+        # The limits' factors times h (or h^2), multiplied once here.
         self._acoustic_factor = limits.cfl * self.h
         self._viscous_factor = limits.viscous * self.h * self.h
         self._heat_factor = limits.heat * self.h * self.h
@@ -200,30 +198,28 @@ class VelocityVerlet:
         }
 
     def time_step(self) -> tuple[float, str]:
-        """The next dt and the name of the constraint that sets it."""
+        """The next dt and the name of the constraint that sets it (one formula for both
+        paths: :meth:`next_time_step`, which the fused steps call in Taichi scope)."""
         if self.limits.fixed_dt is not None:
             return self.limits.fixed_dt, "fixed"
-        e = self.extrema()
-        if e["non_finite"]:
-            raise non_finite_error(e["non_finite"])
-        h = self.h
-        candidates = dict(zip(CONSTRAINTS, (
-            self._acoustic_factor / max(e["max_sound_speed"] + e["max_speed"], 1e-300),
-            self._viscous_factor * e["min_density_over_viscosity"],
-            self._heat_factor * e["min_density_heat_capacity_over_conductivity"],
-            self.limits.force * math.sqrt(h / max(e["max_acceleration"], 1e-300)),
-        )))  # fmt: skip
-        constraint = min(candidates, key=candidates.get)
-        dt = candidates[constraint]
+        dt, constraint, bad = (float(v) for v in self._time_step())
+        if bad:
+            raise non_finite_error(bad)
         if not np.isfinite(dt) or dt <= 0:
-            raise FloatingPointError(f"time step is {dt} (limits: {candidates}); the state has NaN or Inf")
-        return dt, constraint
+            raise FloatingPointError(f"time step is {dt} (extrema: {self.extrema()}); the state has NaN or Inf")
+        return dt, CONSTRAINTS[int(constraint)]
+
+    @ti.kernel
+    def _time_step(self) -> ti.types.vector(3, ti.f64):
+        # ti.f64, not ``float``: see _reduce_extrema.
+        dt, constraint, bad = self.next_time_step()
+        return ti.Vector([dt, constraint, bad], ti.f64)
 
     @ti.func
     def next_time_step(self):
-        """:meth:`time_step` in Taichi scope, the same operations in the same order (so the
-        same dt, bitwise): (dt, index of the constraint in CONSTRAINTS, non-finite count).
-        dt is not checked here; the caller stops on a non-finite count or dt <= 0."""
+        """(dt, index of the constraint in CONSTRAINTS, non-finite count); on a tie the first
+        of CONSTRAINTS wins. dt is not checked here; the caller stops on a non-finite count
+        or dt <= 0."""
         dt, constraint, bad = 0.0, FIXED_CONSTRAINT, 0.0
         if ti.static(self.fixed_dt > 0.0):
             dt = self.fixed_dt
@@ -234,6 +230,6 @@ class VelocityVerlet:
             candidates = ti.Vector([self._viscous_factor * e[3], self._heat_factor * e[4],
                                     self.limits.force * ti.sqrt(self.h / ti.max(e[2], 1e-300))])  # fmt: skip
             for k in ti.static(range(3)):
-                if candidates[k] < dt:  # strict: the first of equal limits, as min() picks it
+                if candidates[k] < dt:  # strict: the first of equal limits wins
                     dt, constraint = candidates[k], k + 1
         return dt, constraint, bad

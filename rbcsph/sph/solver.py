@@ -272,8 +272,8 @@ class Solver:
                 raise non_finite_error(bad)
             self.dt, self.dt_constraint = dt, constraint
             if not (np.isfinite(dt) and dt > 0):
-                self.integrator.time_step()  # raises, naming the limits
-                raise FloatingPointError(f"time step is {dt}; the state has NaN or Inf")
+                raise FloatingPointError(f"time step is {dt} (extrema: {self.integrator.extrema()}); the state "
+                                         f"has NaN or Inf")  # fmt: skip
             if self.time >= t_stop:
                 break
         return done
