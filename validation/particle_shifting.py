@@ -9,7 +9,9 @@ square_box.py, every other setting at the default:
 
 - the periodic cell at Ra 1e4 (L/dr 24, seeded two rolls), c = 20 U_ff at A = 0, 0.5, 1, 2
   and c = 40 U_ff at A = 0, 1, with the particle noise of the final state (particle_noise.py);
-- the square box at Ra 1e4 and 1e5 (L/dr 24, from noise) at A = 0 and 2.
+- the square box at Ra 1e4 and 1e5 (L/dr 24, from noise) at A = 0 and 2;
+- the closed boxes of Gamma 2 and 4 at Ra 1e4 (closed_boxes.py) at A = 0 and 2, each against
+  the steady state of the roll state it reaches.
 
     python validation/particle_shifting.py [--workers 2]
 """
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import time
 
+import closed_boxes
 import common
 import particle_noise
 import sound_speed
@@ -26,6 +29,7 @@ from heat_transport import WINDOW as PERIODIC_WINDOW
 
 PERIODIC = {20.0: (0.0, 0.5, 1.0, 2.0), 40.0: (0.0, 1.0)}  # sound-speed factor: A
 BOX = {1.0e4: (0.0, 2.0), 1.0e5: (0.0, 2.0)}  # Ra: A
+WIDE_BOXES = {2.0: (0.0, 2.0), 4.0: (0.0, 2.0)}  # aspect ratio at Ra 1e4: A
 PERIODIC_REFERENCE = 2.652  # docs/validation.md §3
 
 
@@ -49,6 +53,12 @@ def main(argv=None):
             run = with_shifting(box, a, f"box_Ra{rayleigh:g}_A{a:g}", args.runs)
             rows.append({"cell": f"square box, Ra {rayleigh:g}", "sound_speed_factor": 20.0, "shifting": a, "run": run,
                          "reference": square_box.REFERENCE[rayleigh], "window": square_box.WINDOW})  # fmt: skip
+    for aspect_ratio, shiftings in WIDE_BOXES.items():
+        box = closed_boxes.box_run(aspect_ratio, 24, args.runs, closed_boxes.DURATION)
+        for a in shiftings:
+            run = with_shifting(box, a, f"box_G{aspect_ratio:g}_A{a:g}", args.runs)
+            rows.append({"cell": f"box Gamma {aspect_ratio:g}, Ra 1e4", "sound_speed_factor": 20.0, "shifting": a,
+                         "run": run, "aspect_ratio": aspect_ratio, "window": closed_boxes.WINDOW})  # fmt: skip
     started = time.perf_counter()
     common.execute_all([r["run"] for r in rows], args.workers)
     results = []
@@ -58,8 +68,13 @@ def main(argv=None):
         run = r.pop("run")
         stats = common.nusselt_statistics(run, r.pop("window"))
         row = {**r, **stats}
-        if stats["status"] == "completed":
-            row["error"] = stats["nusselt_plates"] / r["reference"] - 1.0
+        if stats["status"] == "completed" and "aspect_ratio" in r:  # the reference of the roll state reached
+            row["rolls"] = closed_boxes.final_rolls(run)
+            steady_state = row["nearest_steady_state"] = closed_boxes.nearest_steady_state(run, r["aspect_ratio"])
+            matches = steady_state["converged"] and steady_state["fine"]["rolls"] == row["rolls"]
+            row["reference"] = round(steady_state["fine"]["nusselt"], 4) if matches else None
+        if stats["status"] == "completed" and row["reference"] is not None:
+            row["error"] = stats["nusselt_plates"] / row["reference"] - 1.0
             if r["cell"].startswith("periodic"):
                 row["noise"] = particle_noise.analyse(run.out)
             noise = row.get("noise")
@@ -68,7 +83,8 @@ def main(argv=None):
                          + (f"{100 * noise['velocity_noise_over_rms_speed']:.1f} % | {noise['viscous_dissipation_ratio']:.3f} |"
                             if noise else " | |"))  # fmt: skip
         else:
-            lines.append(f"| {r['cell']} | {r['sound_speed_factor']:g} | {r['shifting']:g} | {stats['status']} | | | | | |")
+            state = stats["status"] if stats["status"] != "completed" else f"{row.get('rolls')} rolls, no reference"
+            lines.append(f"| {r['cell']} | {r['sound_speed_factor']:g} | {r['shifting']:g} | {state} | | | | | |")
         results.append(row)
     text = "\n".join(lines)
     print(text)
