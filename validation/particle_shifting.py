@@ -34,7 +34,7 @@ PERIODIC_REFERENCE = 2.652  # docs/validation.md §3
 
 
 def with_shifting(run: common.CaseRun, shifting: float, name: str, root) -> common.CaseRun:
-    overrides = {**run.overrides, "numerics.particle_shifting": shifting} if shifting else run.overrides
+    overrides = {**run.overrides, "numerics.particle_shifting": shifting}  # explicit: A = 0 is not the default
     return common.CaseRun(name, run.case, overrides, root / "particle_shifting" / name)
 
 

@@ -172,8 +172,9 @@ class Numerics(_Section):
         "mirror", "Adiabatic side walls conduct as mirrors of the fluid (exact zero-gradient wall), or their "
         "particles conduct nothing, which also cuts the heat carried along the wall (docs/method.md §3b).")
     particle_shifting: float = _f(
-        0.0, "Particle shifting coefficient A: at the end of each step a fluid particle also moves by -A h |v| dt "
-        "grad C, down its concentration gradient (docs/method.md §4); 0 = off.", ge=0, le=10)
+        2.0, "Particle shifting coefficient A: at the end of each step a fluid particle also moves by -A h |v| dt "
+        "grad C, down its concentration gradient, against the particle noise of a shear flow (docs/method.md §4); "
+        "0 = off.", ge=0, le=10)
     cfl: float = _f(0.25, "Acoustic CFL number.", gt=0, le=1)
     viscous_number: float = _f(0.05, "Viscous time-step number (measured stability limit ~0.07).", gt=0, le=1)
     heat_number: float = _f(0.1, "Conduction time-step number (measured stability limit ~0.13).", gt=0, le=1)
