@@ -10,6 +10,8 @@ averaged over the last 100 (its halves must agree within 2 %); a run is hours on
 core, checkpointed every 5 t_ff, and an interrupted study resumes where it stopped.
 
     python validation/box_ra1e7.py [--resolutions 96 128] [--workers 2]
+
+writes results/box_ra1e7_N96.json and _N128.json (and a figure each).
 """
 
 from __future__ import annotations
@@ -48,21 +50,21 @@ def main(argv=None):
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = []
-    for run in runs:
+    for n, run in zip(args.resolutions, runs):  # one file per resolution: each run is a session's work
         row = common.nusselt_statistics(run, WINDOW, STEADY_TOLERANCE)
         row.update(rayleigh=RAYLEIGH, reference=REFERENCE)
         rows.append(row)
-    text = common.nusselt_table(rows)
-    print(text)
-    common.write_results(args.results / "box_ra1e7.json", {
-        "study": "box_ra1e7", "aspect_ratio": 1.0, "prandtl": PRANDTL, "rayleigh": RAYLEIGH,
-        "references": REFERENCE_SOURCES, "duration_free_fall_times": DURATION, "window_free_fall_times": WINDOW,
-        "steady_tolerance": STEADY_TOLERANCE, "runs": rows, "table": text,
-        "study_wall_seconds": time.perf_counter() - started,
-    })  # fmt: skip
-    if not args.no_figures:
-        common.nusselt_series_figure(runs, common.FIGURES / "validation_box_ra1e7.png",
-                                     "Square box, Ra = 1e7, Pr = 0.7", {r.name: REFERENCE for r in runs})  # fmt: skip
+        text = common.nusselt_table([row])
+        print(text)
+        common.write_results(args.results / f"box_ra1e7_N{n}.json", {
+            "study": "box_ra1e7", "aspect_ratio": 1.0, "prandtl": PRANDTL, "rayleigh": RAYLEIGH,
+            "references": REFERENCE_SOURCES, "duration_free_fall_times": DURATION, "window_free_fall_times": WINDOW,
+            "steady_tolerance": STEADY_TOLERANCE, "runs": [row], "table": text,
+            "study_wall_seconds": time.perf_counter() - started,
+        })  # fmt: skip
+        if not args.no_figures:
+            common.nusselt_series_figure([run], common.FIGURES / f"validation_box_ra1e7_N{n}.png",
+                                         f"Square box, Ra = 1e7, Pr = 0.7, L/dr = {n}", {run.name: REFERENCE})  # fmt: skip
     return rows
 
 
