@@ -81,8 +81,19 @@ def paired_workers(script, args, arguments):
             yield threads, json.loads(result.stdout.strip().splitlines()[-1])
 
 
+def commit_of(revision: str) -> str:
+    """The commit a revision name stands for (WORKTREE: HEAD's, with the working tree's changes)."""
+    name = "HEAD" if revision == "WORKTREE" else revision
+    found = subprocess.run(["git", "-C", str(ROOT), "rev-parse", name], capture_output=True, text=True)
+    commit = found.stdout.strip() or "unknown"
+    return f"{commit} + working tree" if revision == "WORKTREE" else commit
+
+
 def write_report(path: Path, report: dict) -> int:
-    """The benchmark's JSON, written; the exit status 0."""
+    """The benchmark's JSON, written, with the commits its revision names stood for; the exit status 0."""
+    for key in ("revision_a", "revision_b"):
+        if key in report:
+            report[key.replace("revision", "commit")] = commit_of(report[key])
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=1) + "\n")
     print(f"wrote {path}")
