@@ -8,8 +8,12 @@ configuration (docs/validation.md §9): Nu = 11.37 (Zhang, Zhou & Sun, J. Fluid 
 L / 23: 4.2 particles across it at L/dr = 96 and 5.6 at 128. Each run is 200 t_ff,
 averaged over the last 100 (its halves must agree within 2 %); a run is hours on one
 core, checkpointed every 5 t_ff, and an interrupted study resumes where it stopped.
+A run takes longer than a working session on this machine, which keeps no files outside
+the repository between sessions: stop the study (SIGTERM; each run writes its checkpoint),
+then ``--carry`` packs the unfinished runs into validation/carried/ (about 3 MB each, to
+commit); the next start restores them and resumes, and drops them once they complete.
 
-    python validation/box_ra1e7.py [--resolutions 96 128] [--workers 2]
+    python validation/box_ra1e7.py [--resolutions 96 128] [--workers 2] [--carry]
 
 writes results/box_ra1e7_N96.json and _N128.json (and a figure each).
 """
@@ -38,15 +42,21 @@ STEADY_TOLERANCE = 0.02  # the window's halves, issue 22
 
 def box_run(resolution, root):
     overrides = {"fluid.rayleigh": RAYLEIGH, "fluid.prandtl": PRANDTL, "resolution.particles_per_height": resolution,
-                 "output.diagnostics_every": 20, **ONE_ROLL}  # fmt: skip
+                 "output.diagnostics_every": 100, **ONE_ROLL}  # fmt: skip
     return common.convection_run(f"Ra1e7_N{resolution}", CASE, overrides, DURATION, root / "box_ra1e7", OUTPUTS)
 
 
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolutions", type=int, nargs="+", default=[96, 128])
+    p.add_argument("--carry", action="store_true", help="pack the unfinished runs into validation/carried/ and stop")
     args = p.parse_args(argv)
     runs = [box_run(n, args.runs) for n in args.resolutions]
+    if args.carry:
+        for run in runs:
+            folder = common.carry(run)
+            print(f"  {run.name}: " + (f"carried in {folder.relative_to(common.ROOT)}" if folder else "nothing to carry"))
+        return []
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = []

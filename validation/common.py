@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gzip
 import json
 import os
 import platform
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -33,6 +35,9 @@ CASES = ROOT / "cases"
 RESULTS = Path(__file__).resolve().parent / "results"
 FIGURES = ROOT / "docs" / "figures"
 RUNS = ROOT / "runs" / "validation"  # one folder per parameter set: see --runs
+# Unfinished runs of the studies that outlast a working session, packed into the tree (carry, restore)
+CARRIED = Path(__file__).resolve().parent / "carried"
+CARRIED_FILES = ("case.resolved.toml", "run.json", "checkpoint.npz")
 # Every study runs rbcsph's 2-D defaults; the smoothing ratio is named in the run rows.
 SMOOTHING_RATIO = default_smoothing_ratio(2)
 
@@ -73,6 +78,46 @@ class CaseRun:
         return read_diagnostics(self.out / "diagnostics.csv")
 
 
+def carried_folder(run: CaseRun) -> Path:
+    return CARRIED / run.out.parent.name / run.name
+
+
+def carry(run: CaseRun) -> Path | None:
+    """Pack an unfinished run's resumable state (its resolved case, run description,
+    checkpoint and gzipped diagnostics) into validation/carried/STUDY/RUN, so that a later
+    checkout of the repository resumes it (:func:`restore`); None if there is nothing to carry."""
+    if run.done() or not (run.out / "checkpoint.npz").is_file():
+        return None
+    folder = carried_folder(run)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in CARRIED_FILES:
+        shutil.copy2(run.out / name, folder / name)
+    with open(run.out / "diagnostics.csv", "rb") as source, gzip.open(folder / "diagnostics.csv.gz", "wb") as packed:
+        shutil.copyfileobj(source, packed)
+    return folder
+
+
+def restore(run: CaseRun) -> bool:
+    """Unpack a carried run into its (empty or missing) folder; the study then resumes it
+    from its checkpoint, as any interrupted run (rbcsph/sweep/member.py: plan)."""
+    folder = carried_folder(run)
+    if not folder.is_dir() or (run.out.is_dir() and any(run.out.iterdir())):
+        return False
+    run.out.mkdir(parents=True, exist_ok=True)
+    for name in CARRIED_FILES:
+        shutil.copy2(folder / name, run.out / name)
+    with gzip.open(folder / "diagnostics.csv.gz", "rb") as packed, open(run.out / "diagnostics.csv", "wb") as out:
+        shutil.copyfileobj(packed, out)
+    print(f"  {run.name}: restored from {folder.relative_to(ROOT)}", flush=True)
+    return True
+
+
+def drop_carried(run: CaseRun) -> None:
+    """A run that completed no longer needs its carried state."""
+    if run.done() and carried_folder(run).is_dir():
+        shutil.rmtree(carried_folder(run))
+
+
 def _toml_value(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -108,7 +153,9 @@ def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str
 
     summaries, todo = {}, {}
     for run in runs:
+        restore(run)
         if run.done():
+            drop_carried(run)
             summaries[run.name] = run.summary()
         elif str(run.out) not in {str(r.out) for r in todo.values()}:  # a run listed twice runs once
             todo[f"{run.name}#{len(todo)}" if run.name in {r.name for r in todo.values()} else run.name] = run
@@ -117,6 +164,7 @@ def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str
 
     def finished(name, row):
         summaries[todo[name].name] = _finished(todo[name], row)
+        drop_carried(todo[name])
 
     outcome = run_members([_member(run, name) for name, run in todo.items()], options, on_finish=finished)
     if outcome.signal is not None:
