@@ -8,9 +8,9 @@ configuration (docs/validation.md §9): Nu = 11.37 (Zhang, Zhou & Sun, J. Fluid 
 L / 23: 4.2 particles across it at L/dr = 96 and 5.6 at 128. Each run is 200 t_ff,
 averaged over the last 100 (its halves must agree within 2 %); a run is hours on one
 core, checkpointed every 5 t_ff, and an interrupted study resumes where it stopped.
-A run takes longer than a working session on this machine, which keeps no files outside
-the repository between sessions: stop the study (SIGTERM; each run writes its checkpoint),
-then ``--carry`` packs the unfinished runs into validation/carried/ (about 3 MB each, to
+Where a run must move to another machine or checkout before it ends (a scratch folder that
+does not survive), stop the study (SIGTERM; each run writes its checkpoint), then
+``--carry`` packs the unfinished runs into validation/carried/ (about 3 MB each, to
 commit); the next start restores them and resumes, and drops them once they complete.
 
     python validation/box_ra1e7.py [--resolutions 96 128] [--workers 2] [--carry]

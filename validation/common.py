@@ -35,7 +35,7 @@ CASES = ROOT / "cases"
 RESULTS = Path(__file__).resolve().parent / "results"
 FIGURES = ROOT / "docs" / "figures"
 RUNS = ROOT / "runs" / "validation"  # one folder per parameter set: see --runs
-# Unfinished runs of the studies that outlast a working session, packed into the tree (carry, restore)
+# Unfinished runs packed into the tree, to resume in another checkout (carry, restore)
 CARRIED = Path(__file__).resolve().parent / "carried"
 CARRIED_FILES = ("case.resolved.toml", "run.json", "checkpoint.npz")
 # Every study runs rbcsph's 2-D defaults; the smoothing ratio is named in the run rows.
