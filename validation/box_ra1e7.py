@@ -60,7 +60,7 @@ def main(argv=None):
     started = time.perf_counter()
     common.execute_all(runs, args.workers)
     rows = []
-    for n, run in zip(args.resolutions, runs):  # one file per resolution: each run is a session's work
+    for n, run in zip(args.resolutions, runs):  # one file per resolution: each is hours of work
         row = common.nusselt_statistics(run, WINDOW, STEADY_TOLERANCE)
         row.update(rayleigh=RAYLEIGH, reference=REFERENCE)
         rows.append(row)
