@@ -48,23 +48,33 @@ def onset_modes(g: Layout, count: int = 12) -> list[Mode]:
     m = k["tdx"] @ np.linalg.solve(k["tlap"], k["dx"])
     mu, vec = scipy.linalg.eig(m, k["bih"])  # mu = 1 / Ra
     keep = np.isfinite(mu) & (mu.real > 1e-12) & (np.abs(mu.imag) < 1e-8 * np.abs(mu.real))
-    order = np.argsort(-mu.real[keep])[: 2 * count]  # periodic pairs count once
+    mu, vec = mu.real[keep], vec[:, keep].real
+    order = np.argsort(-mu)[: 2 * count]  # periodic pairs count once
     modes = []
     for i in order:
-        psi = vec[:, keep][:, i].real
-        psi /= np.abs(psi).max()
-        t = np.linalg.solve(k["tlap"], k["dx"] @ psi)
-        psi, t = psi.reshape(g.shape), t.reshape(g.shape)
+        if any(abs(1.0 / mu[i] - m.ra) < 1e-6 * m.ra for m in modes):  # a periodic pair's second member
+            continue
         if g.kind == "periodic":
-            # Each periodic mode is a degenerate (cos, sin) pair; the Newton solver
-            # needs its mirror-symmetric member, the projection of either vector.
-            ps, ts = steady.mirror(g, psi, t)
-            if np.abs(ps).max() < 0.3 or any(abs(1.0 / mu.real[keep][i] - m.ra) < 1e-6 * m.ra for m in modes):
-                continue
-            psi, t = ps / np.abs(ps).max(), ts / np.abs(ps).max()
-        state = steady.State(g, 1.0 / mu.real[keep][i], 1.0, psi, t)
+            # Each periodic mode is a degenerate (cos, sin) pair, returned in an arbitrary basis of
+            # its plane; the Newton solver needs the mirror-symmetric member. The projections of the
+            # plane's vectors all lie along it: their leading singular vector is that member.
+            pair = np.flatnonzero(np.abs(mu - mu[i]) < 1e-6 * mu[i])
+            projected = [steady.mirror(g, *_fields(g, k, vec[:, j])) for j in pair]
+            weights = np.linalg.svd(np.stack([ps.ravel() for ps, _ in projected], axis=1), full_matrices=False)[2][0]
+            psi = sum(w * ps for w, (ps, _) in zip(weights, projected))
+            t = sum(w * ts for w, (_, ts) in zip(weights, projected))
+        else:
+            psi, t = _fields(g, k, vec[:, i])
+        scale = np.abs(psi).max()
+        state = steady.State(g, 1.0 / mu[i], 1.0, psi / scale, t / scale)
         modes.append(Mode(state.ra, steady.rolls(state), state.psi, state.t))
     return modes[:count]
+
+
+def _fields(g: Layout, k: dict, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """psi and its temperature T = lap_T^-1 d psi/dx on the grid."""
+    t = np.linalg.solve(k["tlap"], k["dx"] @ psi)
+    return psi.reshape(g.shape), t.reshape(g.shape)
 
 
 def critical_rayleigh(g: Layout) -> float:
