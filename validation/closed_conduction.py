@@ -46,12 +46,12 @@ def box_run(name: str, extra: dict, root, quick: bool):
 def plate_flux_profile(run) -> dict:
     """Heat from each plate per lattice column of the final state, over the conductive rate of
     a column, with the columns' centres over L (plate particles under a side wall conduct nothing)."""
+    from rbcsph.build.simulation import build_simulation
     from rbcsph.config.case import load_case
     from rbcsph.output.files import load_checkpoint
-    from rbcsph.run.simulation import Simulation
 
     case = load_case(run.out / "case.resolved.toml")
-    simulation = Simulation(case, write=False, initialise=False)
+    simulation = build_simulation(case, write=False, initialise=False)
     arrays, _ = load_checkpoint(run.out / "checkpoint.npz")
     g, fluid = simulation.geometry, simulation.fluid
     plate = simulation.plate[arrays["identity"]]
