@@ -89,6 +89,16 @@ def nearest_steady_state(run, aspect_ratio: float, grids=None) -> dict:
     return result
 
 
+def roll_state_reference(run, aspect_ratio: float) -> dict:
+    """The rolls a completed run reached, the steady state nearest to its final state, and that
+    state's Nu as the run's reference where its roll count is the run's (else None)."""
+    rolls = final_rolls(run)
+    steady_state = nearest_steady_state(run, aspect_ratio)
+    matches = steady_state["converged"] and steady_state["fine"]["rolls"] == rolls
+    return {"rolls": rolls, "nearest_steady_state": steady_state,
+            "reference": round(steady_state["fine"]["nusselt"], 4) if matches else None}  # fmt: skip
+
+
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=24)
@@ -101,10 +111,7 @@ def main(argv=None):
     for gamma, run in zip(ASPECT_RATIOS, runs):
         row = common.nusselt_statistics(run, 10.0 if args.quick else WINDOW)
         if row["status"] == "completed":
-            row["rolls"] = final_rolls(run)
-            row["nearest_steady_state"] = nearest_steady_state(run, gamma)
-            if row["nearest_steady_state"]["converged"] and row["nearest_steady_state"]["fine"]["rolls"] == row["rolls"]:
-                row["reference"] = round(row["nearest_steady_state"]["fine"]["nusselt"], 4)
+            row.update(roll_state_reference(run, gamma))
         row.update(rayleigh=RAYLEIGH, aspect_ratio=gamma)
         rows.append(row)
     text = common.nusselt_table(rows)

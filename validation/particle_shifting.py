@@ -69,10 +69,7 @@ def main(argv=None):
         stats = common.nusselt_statistics(run, r.pop("window"))
         row = {**r, **stats}
         if stats["status"] == "completed" and "aspect_ratio" in r:  # the reference of the roll state reached
-            row["rolls"] = closed_boxes.final_rolls(run)
-            steady_state = row["nearest_steady_state"] = closed_boxes.nearest_steady_state(run, r["aspect_ratio"])
-            matches = steady_state["converged"] and steady_state["fine"]["rolls"] == row["rolls"]
-            row["reference"] = round(steady_state["fine"]["nusselt"], 4) if matches else None
+            row.update(closed_boxes.roll_state_reference(run, r["aspect_ratio"]))
         if stats["status"] == "completed" and row["reference"] is not None:
             row["error"] = stats["nusselt_plates"] / row["reference"] - 1.0
             if r["cell"].startswith("periodic"):
