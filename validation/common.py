@@ -139,8 +139,12 @@ def _finished(run: CaseRun, row: dict) -> dict:
         (run.out / "validation_command.json").write_text(json.dumps(marker))
         print(f"  {run.name}: done in {row.get('process_seconds') or 0:.0f} s", flush=True)
         return run.summary()
-    error = (f"{run.name}: rbcsph exited with {row.get('exit_code')} ({row['status']}: {row.get('reason')}; "
-             f"see {_member(run, run.name).log})")
+    log = _member(run, run.name).log
+    if row["status"] == "interrupted":  # stopped, not failed: the next start resumes it from its checkpoint
+        error = f"{run.name}: stopped ({row.get('reason')}); the next start resumes it; see {log}"
+        print(f"  STOPPED {error}", flush=True)
+        return {"status": "interrupted", "error": error}
+    error = f"{run.name}: rbcsph exited with {row.get('exit_code')} ({row.get('reason')}; see {log})"
     print(f"  FAILED {error}", flush=True)
     return {"status": "failed", "error": error}
 
