@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from rbcsph.cli import main
 from rbcsph.output.files import load_checkpoint, read_diagnostics_rows
@@ -82,7 +83,12 @@ def test_resume_is_bitwise(tmp_path, capsys, monkeypatch):
     for pattern in ("particles_*.vtu", "frames/*.png"):
         assert sorted(p.name for p in b.glob(pattern)) == sorted(p.name for p in a.glob(pattern)), pattern
     assert list(a.glob("frames/*.png"))
-    assert json.loads((b / "summary.json").read_text())["status"] == "completed"
+    summary = json.loads((b / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    # Where the time went, summed over the three parts of the run: steps plus each action.
+    split = summary["wall_seconds_split"]
+    assert {"steps", "diagnostics", "checkpoint"} <= set(split) and min(split.values()) >= 0.0
+    assert sum(split.values()) == pytest.approx(summary["wall_seconds"], rel=1e-9)
 
 
 def test_sigterm_then_resume(tmp_path, capsys):

@@ -1,5 +1,7 @@
 """Schedules of a run's actions (rbcsph.run.schedules): when each is due, and its phase after a resume."""
 
+import time
+
 from rbcsph.run.schedules import EverySteps, EveryTime, Scheduled, Schedules
 
 
@@ -42,6 +44,16 @@ def test_schedules_run_in_order():
     schedules.after_step(sim)
     schedules.run_all(sim)
     assert calls == ["a", "b", "a", "b"]
+
+
+def test_schedules_sum_each_actions_wall_time():
+    schedules = Schedules([Scheduled("slow", EverySteps(1), lambda sim: time.sleep(0.02)),
+                           Scheduled("fast", EverySteps(1), lambda sim: None)])  # fmt: skip
+    sim = type("S", (), {"solver": type("Solver", (), {"step_count": 1, "time": 0.0})()})()
+    schedules.run_all(sim)
+    schedules.after_step(sim)
+    assert set(schedules.seconds) == {"slow", "fast"}
+    assert schedules.seconds["slow"] >= 0.04 > schedules.seconds["fast"] >= 0.0
 
 
 def test_next_due_is_the_first_step_an_action_is_due():

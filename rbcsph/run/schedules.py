@@ -12,6 +12,7 @@ time, so frames, renders and checkpoints continue their series.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 #: Relative tolerance of "simulated time reached an output time" (round-off of summed steps).
@@ -79,10 +80,14 @@ class Scheduled:
 
 
 class Schedules:
-    """The run's scheduled actions, in the order they run at a step where several are due."""
+    """The run's scheduled actions, in the order they run at a step where several are due.
+
+    ``seconds`` sums the wall time of each action's calls by its name (where a run's time
+    goes besides stepping: the summary's ``wall_seconds_split``)."""
 
     def __init__(self, entries=()):
         self.entries = list(entries)
+        self.seconds: dict[str, float] = {}
 
     def __iter__(self):
         return iter(self.entries)
@@ -100,7 +105,14 @@ class Schedules:
     def run_all(self, simulation) -> None:
         """Every action, whatever its schedule (the initial state of a fresh run)."""
         for entry in self.entries:
+            self._call(entry, simulation)
+
+    def _call(self, entry: Scheduled, simulation) -> None:
+        started = time.perf_counter()
+        try:
             entry.action(simulation)
+        finally:
+            self.seconds[entry.name] = self.seconds.get(entry.name, 0.0) + time.perf_counter() - started
 
     def next_due(self, step: int, time: float) -> tuple[float, float]:
         """How far the solver may run before a schedule must be asked again: (steps, the
@@ -115,4 +127,4 @@ class Schedules:
         s = simulation.solver
         for entry in self.entries:
             if entry.schedule.due(s.step_count, s.time):
-                entry.action(simulation)
+                self._call(entry, simulation)

@@ -68,6 +68,7 @@ class Simulation:
         self.schedules = Schedules()
         self.at_end = []
         self.wall_seconds = 0.0
+        self.action_seconds: dict[str, float] = {}  # of wall_seconds, spent in each scheduled action
         self.status = "created"
         self.first_escape = None  # the first diagnostics row that counted an escape (on_escape "warn")
         self.progress = None  # progress(row) at every diagnostics row, during run()
@@ -157,6 +158,9 @@ class Simulation:
     def _close(self, started: float, steps_at_start: int) -> None:
         self._run_seconds = time.perf_counter() - started
         self.wall_seconds += self._run_seconds
+        for name, seconds in self.schedules.seconds.items():
+            self.action_seconds[name] = self.action_seconds.get(name, 0.0) + seconds
+        self.schedules.seconds = {}
         self._steps_this_run = self.solver.step_count - steps_at_start
         if self.log is not None:
             self.log.close()
@@ -230,7 +234,8 @@ class Simulation:
         path = Path(path) if path is not None else self.output / CHECKPOINT
         s = self.solver
         metadata = {"time": s.time, "step": s.step_count, "dt": s.dt, "dt_constraint": s.dt_constraint,
-                    "wall_seconds": self.wall_seconds, "rbcsph_version": __version__,
+                    "wall_seconds": self.wall_seconds, "action_seconds": self.action_seconds,
+                    "rbcsph_version": __version__,
                     "physics": self.description.physics, "physics_sha256": physics_hash(self.description.physics)}  # fmt: skip
         save_checkpoint(path, s.particles.state(), metadata)
         return path
@@ -244,6 +249,7 @@ class Simulation:
         s.time, s.step_count = metadata["time"], metadata["step"]
         s.dt, s.dt_constraint = metadata["dt"], metadata["dt_constraint"]
         self.wall_seconds = metadata["wall_seconds"]
+        self.action_seconds = dict(metadata.get("action_seconds", {}))  # not in older checkpoints
         # The cell list must see the checkpoint's order; the rates came with it,
         # the predictions are rebuilt by the next kick.
         s.integrator.synchronise_predictions()

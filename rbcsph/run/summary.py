@@ -118,6 +118,7 @@ def run_summary(sim) -> dict:
         "time": sim.solver.time,
         "t_end": control.t_end,
         "wall_seconds": sim.wall_seconds,
+        "wall_seconds_split": wall_seconds_split(sim),
         "particle_steps_per_second": n * steps / sim._run_seconds if sim._run_seconds > 0 else None,
         "rbcsph_version": __version__,
         "taichi_version": ".".join(str(v) for v in ti.__version__),
@@ -132,6 +133,13 @@ def run_summary(sim) -> dict:
     summary["git_commit"] = git_commit()
     summary["case_resolved"] = d.case_resolved
     return summary
+
+
+def wall_seconds_split(sim) -> dict:
+    """Where the time loop's ``wall_seconds`` went: each scheduled action's calls by name
+    (diagnostics rows, health checks, frames, renders, checkpoints), the rest ``steps``."""
+    actions = {name: seconds for name, seconds in sorted(sim.action_seconds.items())}
+    return {"steps": max(sim.wall_seconds - sum(actions.values()), 0.0), **actions}
 
 
 def _series_statistics(sim, series: dict) -> dict:
