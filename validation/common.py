@@ -273,7 +273,7 @@ def nusselt_statistics(run: CaseRun, window_ff: float, steady_tolerance: float =
     row["window_free_fall_times"] = [float(end - window_ff), float(end)]
     # git_commit: the checkout when the run wrote its summary (a done run is reused when a study is
     # re-run after the code changed, and its row should say from when it is)
-    for key in ("fluid_particles", "particles", "steps", "wall_seconds", "mach_max", "escaped_max", "git_commit"):
+    for key in ("fluid_particles", "particles", "steps", "wall_seconds", "wall_seconds_split", "mach_max", "escaped_max", "git_commit"):
         row[key] = summary.get(key)
     row["particles_per_height"] = run.overrides.get("resolution.particles_per_height")
     row["smoothing_ratio"] = summary.get("case_resolved", {}).get("resolution", {}).get(
