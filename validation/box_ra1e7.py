@@ -49,16 +49,10 @@ def box_run(resolution, root):
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolutions", type=int, nargs="+", default=[96, 128])
-    p.add_argument("--carry", action="store_true", help="pack the unfinished runs into validation/carried/ and stop")
     args = p.parse_args(argv)
     runs = [box_run(n, args.runs) for n in args.resolutions]
-    if args.carry:
-        for run in runs:
-            folder = common.carry(run)
-            print(f"  {run.name}: " + (f"carried in {folder.relative_to(common.ROOT)}" if folder else "nothing to carry"))
-        return []
     started = time.perf_counter()
-    common.execute_all(runs, args.workers)
+    common.execute_all(runs, args.workers, pack=args.carry)
     rows = []
     for n, run in zip(args.resolutions, runs):  # one file per resolution: each is hours of work
         row = common.nusselt_statistics(run, WINDOW, STEADY_TOLERANCE)

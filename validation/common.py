@@ -149,10 +149,12 @@ def _finished(run: CaseRun, row: dict) -> dict:
     return {"status": "failed", "error": error}
 
 
-def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str, dict]:
+def execute_all(runs: list[CaseRun], workers: int, threads: int = 1, pack: bool = False) -> dict[str, dict]:
     """Run the cases not done yet ``workers`` at a time (rbcsph/sweep/engine.py, one process
     each, as ``rbcsph sweep`` does); failures are reported, not fatal. SIGINT / SIGTERM stop
-    the runs with a checkpoint and end the study (exit 130 / 143); the next start resumes them."""
+    the runs with a checkpoint and end the study (exit 130 / 143); the next start resumes them.
+    ``pack`` (the studies' ``--carry``): run nothing; pack the unfinished runs into
+    validation/carried/ (:func:`carry`) and end the study, or go on if all are done."""
     from rbcsph.sweep.engine import EngineOptions, run_members
 
     summaries, todo = {}, {}
@@ -163,6 +165,12 @@ def execute_all(runs: list[CaseRun], workers: int, threads: int = 1) -> dict[str
             summaries[run.name] = run.summary()
         elif str(run.out) not in {str(r.out) for r in todo.values()}:  # a run listed twice runs once
             todo[f"{run.name}#{len(todo)}" if run.name in {r.name for r in todo.values()} else run.name] = run
+    if pack and todo:
+        for run in todo.values():
+            folder = carry(run)
+            print(f"  {run.name}: " + (f"carried in {folder.relative_to(ROOT)}" if folder else "nothing to carry"),
+                  flush=True)  # fmt: skip
+        raise SystemExit(0)
     # a folder holding another command's run is replaced, as a study always did (retry_failed, replace_other)
     options = EngineOptions(threads=threads, workers=workers, retry_failed=True, replace_other=True, cwd=str(ROOT))
 
@@ -185,6 +193,8 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--runs", type=lambda s: Path(s).resolve(), default=RUNS, help="where the case outputs go")
     p.add_argument("--results", type=lambda s: Path(s).resolve(), default=RESULTS, help="where the study JSON goes")
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--carry", action="store_true",
+                   help="run nothing: pack the unfinished runs into validation/carried/ (a later checkout resumes them)")
     return p
 
 
