@@ -78,6 +78,11 @@ class CaseRun:
         return read_diagnostics(self.out / "diagnostics.csv")
 
 
+def _shown(path: Path) -> Path:
+    """``path`` relative to the repository where it is inside it."""
+    return path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+
+
 def carried_folder(run: CaseRun) -> Path:
     return CARRIED / run.out.parent.name / run.name
 
@@ -108,7 +113,7 @@ def restore(run: CaseRun) -> bool:
         shutil.copy2(folder / name, run.out / name)
     with gzip.open(folder / "diagnostics.csv.gz", "rb") as packed, open(run.out / "diagnostics.csv", "wb") as out:
         shutil.copyfileobj(packed, out)
-    print(f"  {run.name}: restored from {folder.relative_to(ROOT)}", flush=True)
+    print(f"  {run.name}: restored from {_shown(folder)}", flush=True)
     return True
 
 
@@ -168,7 +173,7 @@ def execute_all(runs: list[CaseRun], workers: int, threads: int = 1, pack: bool 
     if pack and todo:
         for run in todo.values():
             folder = carry(run)
-            print(f"  {run.name}: " + (f"carried in {folder.relative_to(ROOT)}" if folder else "nothing to carry"),
+            print(f"  {run.name}: " + (f"carried in {_shown(folder)}" if folder else "nothing to carry"),
                   flush=True)  # fmt: skip
         raise SystemExit(0)
     # a folder holding another command's run is replaced, as a study always did (retry_failed, replace_other)
