@@ -9,7 +9,7 @@ faster modes have decayed. Ra_c is where the line through sigma(Ra) crosses zero
 Nothing is subtracted: the kinetic energy is the whole flow, the background
 included. The references are the linear problems of validation/reference.
 
-    python validation/box_onset.py [--quick]
+    python validation/box_onset.py [--resolution 24] [--aspect-ratios 1 2 4] [--quick]
 """
 
 from __future__ import annotations
@@ -90,9 +90,10 @@ def fitted_rate(run) -> dict:
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=24)
+    p.add_argument("--aspect-ratios", type=float, nargs="+", default=list(ASPECT_RATIOS))
     args = p.parse_args(argv)
     resolution = 16 if args.quick else args.resolution
-    gammas = (1.0,) if args.quick else ASPECT_RATIOS
+    gammas = (1.0,) if args.quick else tuple(args.aspect_ratios)
     plan = {gamma: critical(gamma) for gamma in gammas}
     runs = {(gamma, f): onset_run(gamma, f * ref["rayleigh"], ref["rolls"], resolution, args.runs)
             for gamma, ref in plan.items() for f in FACTORS}  # fmt: skip
