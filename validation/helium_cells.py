@@ -40,7 +40,7 @@ def main(argv=None):
         if row["status"] == "completed":
             for key in ("rayleigh", "prandtl", "nusselt_bottom_mean", "nusselt_top_mean", "nusselt_volume_mean",
                         "reynolds_mean", "escaped_max", "min_pair_distance_over_dr", "mach_max", "steps",
-                        "wall_seconds", "particles", "non_boussinesq", "time"):
+                        "wall_seconds", "wall_seconds_split", "particles", "non_boussinesq", "time", "git_commit"):
                 row[key] = summary.get(key)
             state = np.load(run.out / "checkpoint.npz")
             fluid = state["kind"] == 0

@@ -68,7 +68,8 @@ def main(argv=None):
         row = {"status": summary.get("status"), "reference": CASES[name][1]}
         if row["status"] == "completed":
             for key in ("nusselt_bottom_mean", "nusselt_top_mean", "nusselt_volume_mean", "reynolds_mean", "particles",
-                        "fluid_particles", "steps", "wall_seconds", "escaped_max", "min_pair_distance_over_dr", "mach_max"):
+                        "fluid_particles", "steps", "wall_seconds", "wall_seconds_split", "escaped_max",
+                        "min_pair_distance_over_dr", "mach_max", "git_commit"):
                 row[key] = summary.get(key)
             row["microseconds_per_particle_step"] = 1e6 * row["wall_seconds"] / (row["particles"] * row["steps"])
             plates = 0.5 * (row["nusselt_bottom_mean"] + row["nusselt_top_mean"])
