@@ -4,7 +4,7 @@ Reads each study file of ``validation/results/`` twice: as it is in the working 
 ("after") and as it was at ``--before`` (default ``fdcf10f~1``, the last commit before the
 small-run work of docs/performance.md, "Small runs": steps fused into one launch). A run is
 any object in a study file with ``particles``, ``steps`` and ``wall_seconds``; runs are
-matched by study and name. ``wall_seconds`` is the run's own time loop, as its summary.json
+matched by study and name, and a run has a "before" only where it was run again since. ``wall_seconds`` is the run's own time loop, as its summary.json
 records it, on whatever load the host had then; the cost per particle-step
 (wall / (particles x steps)) compares runs that changed size. Where a run's summary
 recorded ``wall_seconds_split`` (the scheduled actions' share of the loop), it is shown.
@@ -64,8 +64,8 @@ def rows(before: str) -> list[dict]:
                      "particle_steps": row["particles"] * row["steps"], "wall_seconds": row["wall_seconds"],
                      "microseconds_per_particle_step": cost(row), "git_commit": row.get("git_commit"),
                      "wall_seconds_split": row.get("wall_seconds_split")}  # fmt: skip
-            if name in earlier:
-                then = earlier[name]
+            then = earlier.get(name)
+            if then and (then["wall_seconds"], then["steps"]) != (row["wall_seconds"], row["steps"]):  # re-run since
                 entry["before"] = {"particles": then["particles"], "steps": then["steps"],
                                    "wall_seconds": then["wall_seconds"],
                                    "microseconds_per_particle_step": cost(then),
@@ -117,7 +117,7 @@ def markdown(found: list[dict]) -> str:
             matched_cost = 1e6 * s["after_matched_wall_seconds"] / s["after_matched_particle_steps"]
             costs = f"{before_cost:.2f} → {matched_cost:.2f} ({s['matched']} of {s['runs']} runs)"
         else:
-            costs = f"{after_cost:.2f} (no earlier file)"
+            costs = f"{after_cost:.2f} (not re-run since, or no earlier file)"
         lines.append(f"| {s['study']} | {s['runs']} | {s['particle_steps'] / 1e6:,.0f} M | "
                      f"{s['wall_seconds'] / 60:,.1f} min | {costs} | {share(s['split'])} |")  # fmt: skip
     return "\n".join(lines)
