@@ -61,7 +61,10 @@ REFERENCE_GRIDS = {2.0: ((56, 28), (40, 20)), 4.0: ((80, 28), (64, 20))}
 
 def nearest_steady_state(run, aspect_ratio: float, grids=None) -> dict:
     """Nu, rolls and linear stability of the steady state nearest to the run's final state,
-    on the grids (fine, coarse) (default: REFERENCE_GRIDS of the aspect ratio)."""
+    on the grids (fine, coarse) (default: REFERENCE_GRIDS of the aspect ratio): Newton's
+    method from the particles on the coarse grid, then that state refined onto the fine
+    grid, so that both grids hold the same branch (two solves from the particles can land
+    on two different steady states of the same roll count)."""
     from rbcsph.config.case import load_case
     from rbcsph.build.fluid import build_fluid
     from rbcsph.config.runtime import current_settings, init_taichi
@@ -75,9 +78,14 @@ def nearest_steady_state(run, aspect_ratio: float, grids=None) -> dict:
     particles = [state[name][state["kind"] == 0] for name in ("position", "velocity", "temperature")]
     physics = dict(height=case.cell.height, diffusivity=fluid.diffusivity, t_hot=case.plates.t_hot,
                    t_cold=case.plates.t_cold, rayleigh=fluid.rayleigh, prandtl=fluid.prandtl)  # fmt: skip
-    result = {}
-    for label, (nx, nz) in zip(("fine", "coarse"), grids or REFERENCE_GRIDS[aspect_ratio]):
-        steady_state = from_particles.nearest_steady_state(grid.box(aspect_ratio, nx, nz), *particles, **physics)
+    result, steady_state = {}, None
+    fine, coarse = grids or REFERENCE_GRIDS[aspect_ratio]
+    for label, (nx, nz) in (("coarse", coarse), ("fine", fine)):
+        layout = grid.box(aspect_ratio, nx, nz)
+        if steady_state is None:
+            steady_state = from_particles.nearest_steady_state(layout, *particles, **physics)
+        else:
+            steady_state = steady.refine(steady_state, layout)
         if not steady_state.converged:
             return {"converged": False, "grid": [nx, nz]}
         nu = steady.nusselt(steady_state)
