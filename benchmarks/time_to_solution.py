@@ -56,9 +56,8 @@ def cost(row: dict) -> float:
 def rows(before: str) -> list[dict]:
     found = []
     for path in sorted(STUDIES.glob("*.json")):
-        after = {name: row for name, row in runs_in(json.loads(path.read_text()))}
-        old = study_at(before, path.name)
-        earlier = {name: row for name, row in runs_in(old)} if old else {}
+        after = dict(runs_in(json.loads(path.read_text())))
+        earlier = dict(runs_in(study_at(before, path.name)))  # runs_in(None) yields nothing
         for name, row in after.items():
             entry = {"study": path.stem, "run": name, "particles": row["particles"], "steps": row["steps"],
                      "particle_steps": row["particles"] * row["steps"], "wall_seconds": row["wall_seconds"],
