@@ -234,13 +234,18 @@ def _run(args, resume: bool) -> int:
         return _run_loop(args, sim, signals)
 
 
+def _at_most(info: dict) -> str:
+    """A run that ends once it is steady runs to t_end at most."""
+    return "at most " if info.get("steady_window") is not None else ""
+
+
 def _run_loop(args, sim, signals) -> int:
     info = sim.info()
     for text in info["warnings"]:
         print(f"warning: {text}", file=sys.stderr)
     print(f"{info['case']}: {info['particles']} particles, Ra = {info['rayleigh']:.4g}, Pr = {info['prandtl']:.4g}, "
           f"dt = {info['dt']:.3g} s ({info['dt_constraint']}), up to {info['steps']} steps, outputs in {sim.output}")
-    print(f"predicted wall time {duration(info['predicted_wall_seconds'])} "
+    print(f"predicted wall time {_at_most(info)}{duration(info['predicted_wall_seconds'])} "
           f"({info['measured_seconds_per_step'] * 1e3:.3g} ms per step, measured on this machine now)")
     start_step = sim.solver.step_count
     progress = Progress(sim, bar=not args.no_progress and sys.stderr.isatty())
@@ -310,8 +315,8 @@ def _info(args) -> int:
         ("expected Mach", f"{info['expected_mach']:.3g}"),
         ("compression g L/c^2", f"{info['compression']:.3g}"),
         ("dt", f"{info['dt']:.4g} s ({info['dt_constraint']})"),
-        ("steps", f"{info['steps']} (t_end = {info['t_end']:g} s)"),
-        ("predicted wall time", f"{duration(info['predicted_wall_seconds'])} "
+        ("steps", f"{_at_most(info)}{info['steps']} (t_end = {info['t_end']:g} s)"),
+        ("predicted wall time", f"{_at_most(info)}{duration(info['predicted_wall_seconds'])} "
                                 f"({info['measured_seconds_per_step'] * 1e3:.3g} ms per step, measured)"),
     ]
     ratios = [(label, info["property_contrasts"].get(key, {}).get("ratio")) for label, key in

@@ -125,3 +125,29 @@ def test_sigterm_then_resume(tmp_path, capsys):
     assert summary["status"] == "completed" and summary["steps"] == target
     steps = [int(r["step"]) for r in read_diagnostics_rows(out / "diagnostics.csv")]
     assert steps == sorted(set(steps)) and steps[-1] == target  # no row twice after the resume
+
+
+def test_a_run_ends_steady_where_a_resumed_one_does(tmp_path, capsys):
+    """run.steady_window: the run ends at the first steady row, before t_end; a run stopped
+    earlier (max_steps) and resumed ends at the same step, bitwise. The loose tolerance makes
+    the tiny cell's first 0.05 s steady within ~160 steps (its Re changes by ~18 % there)."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    steady = ["--set", "run.steady_window=0.05", "--set", "run.steady_tolerance=0.2", "--set", "run.t_end=10",
+              "--set", "output.interval=0.02"]  # few frames: the frame at the steady end is one of them
+    assert main([QUICKSTART, "--out", str(a), "--no-progress", *TINY, *steady]) == 0
+    summary = json.loads((a / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["ended_by"] == "steady"
+    assert summary["steady"] == {"window_seconds": 0.05, "tolerance": 0.2, "reached": True}
+    assert summary["time"] < 0.1 and summary["average_window_start"] == pytest.approx(summary["time"] - 0.05)
+    changes = summary["average_window_halves_changes"]
+    assert max(abs(c) for c in changes.values()) < 0.2 and "at most" in capsys.readouterr().out
+    steps = summary["steps"]
+
+    assert main([QUICKSTART, "--out", str(b), "--no-progress", "--max-steps", str(steps - 35), *TINY, *steady]) == 0
+    assert json.loads((b / "summary.json").read_text())["ended_by"] == "max_steps"
+    assert main(["--resume", str(b), "--max-steps", str(10 * steps), "--no-progress"]) == 0
+    resumed = json.loads((b / "summary.json").read_text())
+    assert resumed["ended_by"] == "steady" and resumed["steps"] == steps
+    assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
+    assert_same_state(a, b)
+    assert sorted(p.name for p in b.glob("particles_*.vtu")) == sorted(p.name for p in a.glob("particles_*.vtu"))

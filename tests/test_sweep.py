@@ -113,6 +113,27 @@ def test_a_folder_is_reused_only_by_its_own_member(tmp_path):
         SweepState.open(tmp_path, {}, [other])
 
 
+def test_a_member_that_only_runs_longer_continues_its_folder(tmp_path):
+    """A completed run whose member now asks for more steps (a run-length key) is extended
+    from its checkpoint, not replaced; another physics key is another run."""
+    from rbcsph.sweep.member import command, run_member
+
+    out = str(tmp_path / "a")
+    short = Member("a", QUICKSTART, (*TINY, "output.diagnostics_every=5", "run.max_steps=5"), out)
+    assert run_member(short.as_dict(), {})["status"] == "completed"
+    assert plan(short, retry_failed=False) == "skip"
+    longer = Member("a", QUICKSTART, (*TINY, "output.diagnostics_every=5", "run.max_steps=10"), out)
+    assert plan(longer, retry_failed=False) == "extend"
+    assert command(longer, "extend", 1)[-2:] == ["--set", "run.max_steps=10"]
+    row = run_member(longer.as_dict(), {})
+    assert row["status"] == "completed" and row["action"] == "extend"
+    assert _steps(Path(out)) == [0, 5, 10]  # continued: no row written twice, none lost
+    assert plan(longer, retry_failed=False) == "skip"
+    hotter = Member("a", QUICKSTART, (*TINY, "output.diagnostics_every=5", "run.max_steps=10", "plates.t_hot=306"),
+                    out)  # fmt: skip
+    assert plan(hotter, retry_failed=False) == "conflict"
+
+
 # -- LocalCluster: a killed member, a stopped sweep, both resumed ----------------------------------
 def _wait_for(condition, what, process, timeout=120):
     deadline = time.monotonic() + timeout

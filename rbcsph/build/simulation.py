@@ -163,7 +163,8 @@ def run_control(case) -> RunControl:
     return RunControl(t_end=case.run.t_end, max_steps=case.run.max_steps, output_interval=o.interval,
                       diagnostics_every=o.diagnostics_every, checkpoint_every=o.checkpoint_every,
                       render_every=case.render.every, on_escape=case.run.on_escape,
-                      average_window=o.average_window)  # fmt: skip
+                      average_window=o.average_window, steady_window=case.run.steady_window,
+                      steady_tolerance=case.run.steady_tolerance)  # fmt: skip
 
 
 def health_settings(case) -> HealthSettings:

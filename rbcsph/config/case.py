@@ -139,8 +139,11 @@ def _resolve(case: Case, source: str = "<dict>") -> Case:
 #: Largest case file read [bytes]: a case is a page of TOML.
 MAX_CASE_BYTES = 1 << 20
 
+#: Keys that say how long a run goes on: a run continued with new values of these (a longer
+#: t_end, a steady criterion) is the same run, extended (rbcsph/sweep/member.py: plan).
+RUN_LENGTH_KEYS = ("run.t_end", "run.max_steps", "run.steady_window", "run.steady_tolerance")
 #: Keys that change what a run writes, or how long it runs, but not what it computes.
-OUTPUT_KEYS = ("name", "output", "render", "run.t_end", "run.max_steps", "run.on_escape")
+OUTPUT_KEYS = ("name", "output", "render", "run.on_escape", *RUN_LENGTH_KEYS)
 
 
 def physics_keys(case: Case) -> dict:
@@ -160,6 +163,31 @@ def physics_keys(case: Case) -> dict:
 
     walk(case.to_dict(), "")
     return flat
+
+
+def flat_keys(case: Case) -> dict:
+    """Every set key of the case under its dotted name."""
+    flat = {}
+
+    def walk(node, prefix):
+        for key, value in node.items():
+            if isinstance(value, dict):
+                walk(value, f"{prefix}{key}.")
+            else:
+                flat[f"{prefix}{key}"] = value
+
+    walk(case.to_dict(), "")
+    return flat
+
+
+def run_length_changes(old: Case, new: Case) -> dict | None:
+    """``{dotted key: new value}`` when ``new`` is ``old`` with other RUN_LENGTH_KEYS values
+    (each set in ``new``: an override cannot unset a key); None when anything else differs."""
+    before, after = flat_keys(old), flat_keys(new)
+    changed = {k for k in before.keys() | after.keys() if before.get(k) != after.get(k)}
+    if not changed <= set(RUN_LENGTH_KEYS) or not changed <= after.keys():
+        return None
+    return {key: after[key] for key in sorted(changed)}
 
 
 def resolved_toml(case: Case) -> str:

@@ -203,6 +203,19 @@ class Run(_Section):
     on_escape: Literal["fail", "warn"] = _f(
         "fail", "A fluid particle found beyond a wall surface at a diagnostics row ends the run (fail) or is "
         "recorded as a warning in summary.json (warn).")
+    steady_window: float | None = _f(
+        None, "End the run once it is steady: the first- and second-half means of the Nusselt estimators and "
+        "of Re over the last steady_window agree within steady_tolerance (t_end is then the longest run).",
+        "s", gt=0)
+    steady_tolerance: float = _f(0.02, "Relative difference of the halves' means that counts as steady.",
+                                 gt=0, le=0.2)
+
+    @model_validator(mode="after")
+    def _window_fits(self):
+        if self.steady_window is not None and not self.steady_window < self.t_end:
+            _raise_if([("run.steady_window", f"run.steady_window must be shorter than run.t_end "
+                        f"(got {self.steady_window:g} s >= {self.t_end:g} s)")])
+        return self
 
 
 class Output(_Section):

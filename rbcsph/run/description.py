@@ -24,6 +24,8 @@ class RunControl:
     every ``checkpoint_every`` outputs, a rendered frame every ``render_every``
     outputs (0: none), a diagnostics row every ``diagnostics_every`` steps.
     ``on_escape``: "fail" or "warn" (a fluid particle beyond a wall surface).
+    ``steady_window`` [s] (None: off) and ``steady_tolerance`` end the run once it is
+    steady (:mod:`rbcsph.run.steady`).
     """
 
     t_end: float
@@ -34,6 +36,8 @@ class RunControl:
     render_every: int
     on_escape: str
     average_window: float
+    steady_window: float | None
+    steady_tolerance: float
 
 
 @dataclass(frozen=True)

@@ -83,11 +83,13 @@ class Schedules:
     """The run's scheduled actions, in the order they run at a step where several are due.
 
     ``seconds`` sums the wall time of each action's calls by its name (where a run's time
-    goes besides stepping: the summary's ``wall_seconds_split``)."""
+    goes besides stepping: the summary's ``wall_seconds_split``); ``last_step`` is the step
+    at which each action last ran."""
 
     def __init__(self, entries=()):
         self.entries = list(entries)
         self.seconds: dict[str, float] = {}
+        self.last_step: dict[str, int] = {}
 
     def __iter__(self):
         return iter(self.entries)
@@ -107,7 +109,14 @@ class Schedules:
         for entry in self.entries:
             self._call(entry, simulation)
 
+    def run_named(self, names, simulation) -> None:
+        """The actions called ``names``, now, in the schedules' order (their schedules untouched)."""
+        for entry in self.entries:
+            if entry.name in names:
+                self._call(entry, simulation)
+
     def _call(self, entry: Scheduled, simulation) -> None:
+        self.last_step[entry.name] = simulation.solver.step_count
         started = time.perf_counter()
         try:
             entry.action(simulation)

@@ -24,6 +24,7 @@ from rbcsph.output.files import write_json
 from rbcsph.run.diagnostics import COLUMNS
 from rbcsph.run.health import RunFailure, check_escapes, escape_message
 from rbcsph.run.schedules import Schedules
+from rbcsph.run.steady import SteadyWatch
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +52,8 @@ class Simulation:
     schedules : rbcsph.run.schedules.Schedules
         What runs after a step (diagnostics rows, health checks, frames, renders,
         checkpoints); :meth:`run` runs them all at the start of a fresh run.
+    steady : rbcsph.run.steady.SteadyWatch or None
+        With ``control.steady_window``: ends the run at the first steady diagnostics row.
     at_end : list of callable
         ``action(simulation)`` once a run has completed (the plots).
     output : Path
@@ -73,6 +76,7 @@ class Simulation:
         self.first_escape = None  # the first diagnostics row that counted an escape (on_escape "warn")
         self.progress = None  # progress(row) at every diagnostics row, during run()
         self.log = None  # the DiagnosticsLog of the current run()
+        self.steady = None  # the SteadyWatch of the current run(), if the case asks for one
         self._run_seconds, self._steps_this_run = 0.0, None
 
     def __repr__(self):
@@ -84,7 +88,7 @@ class Simulation:
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self, progress=None, stop=None) -> dict:
-        """Advance to ``t_end`` (or ``max_steps``), running the scheduled actions.
+        """Advance to ``t_end`` (or ``max_steps``, or the first steady row), running the scheduled actions.
 
         ``progress(row)`` is called at each diagnostics row; ``stop()`` returning True
         ends the run after the current step (interruptions).
@@ -114,6 +118,8 @@ class Simulation:
             self._fail(error, started, steps_at_start)
             raise
         self.status = "interrupted" if interrupted else "completed"
+        if self.ended_by == "steady":
+            self._final_frame()
         self._close(started, steps_at_start)
         if self.write:
             self.save_checkpoint()
@@ -137,15 +143,28 @@ class Simulation:
         self.schedules.after_step(self)
 
     def _continues(self) -> bool:
+        return self.ended_by is None
+
+    @property
+    def ended_by(self) -> str | None:
+        """What ends the loop here: "steady", "max_steps", "t_end", or None (it goes on)."""
         c, s = self.control, self.solver
+        if self.steady is not None and self.steady.steady is not None:
+            return "steady"
         if c.max_steps is not None and s.step_count >= c.max_steps:
-            return False
-        return s.time < c.t_end * (1 - 1e-12)
+            return "max_steps"
+        return None if s.time < c.t_end * (1 - 1e-12) else "t_end"
+
+    def _final_frame(self) -> None:
+        """A run that ended steady between output times: its last state as a checked frame."""
+        if self.schedules.last_step.get("frames") != self.solver.step_count:
+            self.schedules.run_named(("health", "frames"), self)
 
     def _open(self, fresh: bool) -> None:
         """The run's files (a resumed run keeps its diagnostics up to the checkpoint) and the schedules' phase."""
-        s = self.solver
+        s, c = self.solver, self.control
         self.schedules.start(s.step_count, s.time)
+        self.steady = SteadyWatch(c.steady_window, c.steady_tolerance) if c.steady_window is not None else None
         if not self.write:
             return
         self.output.mkdir(parents=True, exist_ok=True)
@@ -154,6 +173,10 @@ class Simulation:
         self.log = DiagnosticsLog(self.output / DIAGNOSTICS, COLUMNS, resume_step=None if fresh else s.step_count)
         if not fresh and s.step_count % self.control.diagnostics_every == 0 and self.log.last_step != s.step_count:
             self.log.append(self.record())  # the checkpoint's row was cut off: the same state gives it again
+        if self.steady is not None and not fresh:  # the rows so far, tested as an unbroken run tested them
+            from rbcsph.output.files import read_diagnostics
+
+            self.steady.load(read_diagnostics(self.output / DIAGNOSTICS))
 
     def _close(self, started: float, steps_at_start: int) -> None:
         self._run_seconds = time.perf_counter() - started
@@ -189,6 +212,8 @@ class Simulation:
         row = self.record()
         if self.log is not None:
             self.log.append(row)
+        if self.steady is not None:
+            self.steady.add(row)
         if self.progress is not None:
             self.progress(row)
         if row["escaped"]:

@@ -11,6 +11,7 @@ import numpy as np
 from rbcsph import __version__
 from rbcsph.fluids.model import HYDROSTATIC_COMPRESSION_LIMIT
 from rbcsph.output.files import DIAGNOSTICS, read_diagnostics
+from rbcsph.run.steady import halves_changes
 from rbcsph.sph.particles import FLUID
 
 #: Smallest pair distance over dr below which a run is reported as clumped: two
@@ -65,6 +66,7 @@ def run_info(sim, cost=None) -> dict:
         "dt_constraint": constraint,
         "steps": steps,
         "t_end": control.t_end,
+        "steady_window": control.steady_window,  # set: the run may end steady before t_end
     }
     if cost is not None:
         info["measured_seconds_per_step"] = cost.seconds_per_step
@@ -106,6 +108,7 @@ def run_summary(sim) -> dict:
     steps = sim._steps_this_run if sim._steps_this_run is not None else sim.solver.step_count
     summary = {
         "status": sim.status,
+        "ended_by": sim.ended_by if sim.status == "completed" else None,
         "case": d.case_name,
         "rayleigh": info["rayleigh"],
         "prandtl": info["prandtl"],
@@ -146,10 +149,17 @@ def _series_statistics(sim, series: dict) -> dict:
     """Means over the averaging window and the extremes of the diagnostics series."""
     if not series:
         return {}
-    control = sim.control
+    control, watch = sim.control, sim.steady
     start = control.t_end * (1.0 - control.average_window)
+    if watch is not None and watch.steady is not None:  # the window that was found steady
+        start = watch.window_start
     window = series["time"] >= start
-    found = {"average_window_start": start}
+    # the halves' test of rbcsph.run.steady over the averaging window, whatever ended the run
+    found = {"average_window_start": start,
+             "average_window_halves_changes": halves_changes(series["time"], series, start, sim.solver.time)}
+    if watch is not None:
+        found["steady"] = {"window_seconds": watch.window, "tolerance": watch.tolerance,
+                           "reached": watch.steady is not None}
     for name in ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds"):
         values = series[name][window]
         found[f"{name}_mean"] = float(np.mean(values)) if values.size else None
@@ -167,6 +177,13 @@ def _run_warnings(sim, summary: dict) -> list[str]:
         found.append(f"fluid particles left the cell: up to {summary['escaped_max']} at once"
                      + (f", first at step {first['step']} (t = {first['time']:.6g} s)" if first else "")
                      + " (run.on_escape = 'warn')")  # fmt: skip
+    steady = summary.get("steady")
+    if steady and not steady["reached"] and summary.get("ended_by") == "t_end":
+        changes = summary.get("average_window_halves_changes") or {}
+        worst = max((abs(c) for c in changes.values()), default=float("nan"))
+        found.append(f"not steady by t_end: the halves of the last {steady['window_seconds']:.4g} s never agreed "
+                     f"within {steady['tolerance']:.3g} (the averaging window's differ by up to {worst:.3g}); "
+                     f"raise run.t_end or look at the series")  # fmt: skip
     clumped = clumping_warning(summary.get("min_pair_distance_over_dr"))
     if clumped:
         found.append(clumped)

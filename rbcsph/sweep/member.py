@@ -3,8 +3,10 @@
 Its folder is the source of truth (the client's state file is a record of it), so that a
 re-run sweep, a rescheduled task or a study that lost its state decide the same way
 (:func:`plan`): a completed run is kept, an interrupted one resumes from its checkpoint, a
-failed one is kept unless failed runs are retried, an empty folder starts afresh, and a
-folder whose ``case.resolved.toml`` is not this member's case is not touched.
+failed one is kept unless failed runs are retried, an empty folder starts afresh, a run
+that differs from the member only in how long it goes on (rbcsph.config.case.RUN_LENGTH_KEYS:
+a later t_end, a steady criterion) is continued from its checkpoint with the member's
+values, and a folder whose ``case.resolved.toml`` is another case is not touched.
 Each member is a separate process (rbcsph/sweep/launch.py, which is ``rbcsph.cli.main``):
 its own Taichi runtime, the CLI's exit codes, a checkpoint on SIGTERM. The folder holds
 only what a single run writes; the member's console output goes to ``logs/NAME.log``
@@ -75,28 +77,38 @@ def _content(out: Path) -> list[Path]:
 
 def same_case(member: Member) -> bool:
     """Whether the folder's case.resolved.toml is the member's case with its overrides."""
-    from rbcsph.config.case import CaseError, load_case
+    return run_length_changes(member) == {}
+
+
+def run_length_changes(member: Member) -> dict | None:
+    """The run-length keys in which the member's case differs from its folder's run
+    (rbcsph.config.case.run_length_changes: ``{}`` the same case, None another case)."""
+    from rbcsph.config.case import CaseError, load_case, run_length_changes as changes
 
     try:
-        return load_case(Path(member.out) / RESOLVED).to_dict() == load_case(member.case, member.overrides).to_dict()
+        return changes(load_case(Path(member.out) / RESOLVED), load_case(member.case, member.overrides))
     except CaseError:
-        return False
+        return None
 
 
 def plan(member: Member, retry_failed: bool, replace_other: bool = False) -> str:
     """What to do with the member's folder: ``skip`` (completed), ``keep-failed``, ``resume``,
-    ``fresh`` (empty), ``fresh-clear`` (emptied first) or ``conflict`` (another run's folder)."""
+    ``extend`` (resume with the member's run length), ``fresh`` (empty), ``fresh-clear``
+    (emptied first) or ``conflict`` (another run's folder)."""
     out = Path(member.out)
     if not _content(out):
         return "fresh"
-    if not same_case(member):
+    changes = run_length_changes(member)
+    if changes is None:
         return "fresh-clear" if replace_other else "conflict"
     status = (read_json(out / SUMMARY) or {}).get("status")
-    if status == "completed":
+    if status == "completed" and not changes:
         return "skip"
     if status == "failed":
         return "fresh-clear" if retry_failed else "keep-failed"
-    return "resume" if (out / CHECKPOINT).is_file() else "fresh-clear"
+    if not (out / CHECKPOINT).is_file():
+        return "fresh-clear"
+    return "extend" if changes else "resume"
 
 
 def in_use(out: Path) -> bool:
@@ -117,13 +129,20 @@ def in_use(out: Path) -> bool:
 
 
 def command(member: Member, how: str, threads: int) -> list[str]:
-    """The member's command line: a fresh run of the case or ``--resume`` of its folder."""
+    """The member's command line: a fresh run of the case or ``--resume`` of its folder
+    (``extend``: with the member's run-length keys set)."""
     launch = [sys.executable, "-m", "rbcsph.sweep.launch"]
     engine = ["--threads", str(threads), "--no-progress"]
-    if how == "resume":
-        return [*launch, "--resume", member.out, *engine]
+    if how in ("resume", "extend"):
+        changes = run_length_changes(member) if how == "extend" else {}
+        sets = [arg for key, value in changes.items() for arg in ("--set", f"{key}={_toml_literal(value)}")]
+        return [*launch, "--resume", member.out, *engine, *sets]
     sets = [arg for override in member.overrides for arg in ("--set", override)]
     return [*launch, "run", member.case, "--out", member.out, *engine, *sets]
+
+
+def _toml_literal(value) -> str:
+    return json.dumps(value) if isinstance(value, str) else repr(value)
 
 
 def kernel_cache(requested: str | None) -> str:

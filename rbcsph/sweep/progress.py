@@ -42,7 +42,8 @@ class Display:
               f"{name}: {text}", file=self.stream, flush=True)
 
     def started(self, name: str, info: dict) -> None:
-        how = {"resume": "resuming from its checkpoint", "fresh-clear": "starting afresh (folder emptied)"}
+        how = {"resume": "resuming from its checkpoint", "fresh-clear": "starting afresh (folder emptied)",
+               "extend": "continuing from its checkpoint with a new run length"}
         self.line(name, f"{how.get(info.get('how'), 'started')} on {info.get('host')} (pid {info.get('pid')})")
 
     def finished(self, name: str, row: dict) -> None:
