@@ -98,7 +98,7 @@ def main(argv=None):
     runs = {(gamma, f): onset_run(gamma, f * ref["rayleigh"], ref["rolls"], resolution, args.runs)
             for gamma, ref in plan.items() for f in FACTORS}  # fmt: skip
     started = time.perf_counter()
-    common.execute_all(list(runs.values()), args.workers, pack=args.carry)
+    common.execute_all(list(runs.values()), args.workers, threads=args.threads, pack=args.carry)
     results = []
     for gamma, ref in plan.items():
         rows = []

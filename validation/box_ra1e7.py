@@ -5,9 +5,12 @@ seeded with the one-roll mode as the Ra = 1e6 box (square_box.py). Published DNS
 configuration (docs/validation.md §9): Nu = 11.37 (Zhang, Zhou & Sun, J. Fluid Mech. 814,
 165-184, 2017, table 1: fourth-order finite differences, 257^2 grid) and about 11.4
 (He et al., Chin. Phys. B 30, 094701, 2021). With Nu ~ 11.4 the thermal boundary layer is
-L / 23: 4.2 particles across it at L/dr = 96 and 5.6 at 128. Each run is 200 t_ff,
-averaged over the last 100 (its halves must agree within 2 %); a run is hours on one
-core, checkpointed every 5 t_ff, and an interrupted study resumes where it stopped.
+L / 23: 4.2 particles across it at L/dr = 96 and 5.6 at 128. The large roll reverses now
+and then (about once per 100 t_ff at L/dr 96), so a run goes on until the halves of its
+last 100 t_ff agree within 2 % in each Nusselt estimator and in Re (run.steady_window), at
+most 600 t_ff, and is averaged over that window. A run is hours to a day on one core,
+checkpointed every 5 t_ff; an interrupted study resumes where it stopped, and a run of an
+earlier, shorter study is continued (rbcsph/sweep/member.py: plan, "extend").
 Where a run must move to another machine or checkout before it ends (a scratch folder that
 does not survive), stop the study (SIGTERM; each run writes its checkpoint), then
 ``--carry`` packs the unfinished runs into validation/carried/ (about 3 MB each, to
@@ -34,16 +37,17 @@ REFERENCE_SOURCES = [
     {"nusselt": 11.4, "source": "He, Fang, Gao, Huang & Bao, Chin. Phys. B 30 (2021) 094701, fig. 5(a)",
      "method": "second-order finite differences, read from the figure"},
 ]  # fmt: skip
-DURATION = 200.0  # t_ff
-WINDOW = 100.0  # t_ff, the last half of the run
-OUTPUTS = 40  # a checkpoint every 5 t_ff
-STEADY_TOLERANCE = 0.02  # the window's halves, issue 22
+DURATION = 600.0  # t_ff, the longest a run may go on
+WINDOW = 100.0  # t_ff, the window that must be steady and is averaged over
+OUTPUTS = 120  # a checkpoint every 5 t_ff (as 200 t_ff / 40: the interval of earlier runs, which go on)
+STEADY_TOLERANCE = 0.02  # the window's halves, issue 22 (rbcsph.run.steady's default)
 
 
 def box_run(resolution, root):
     overrides = {"fluid.rayleigh": RAYLEIGH, "fluid.prandtl": PRANDTL, "resolution.particles_per_height": resolution,
                  "output.diagnostics_every": 100, **ONE_ROLL}  # fmt: skip
-    return common.convection_run(f"Ra1e7_N{resolution}", CASE, overrides, DURATION, root / "box_ra1e7", OUTPUTS)
+    return common.convection_run(f"Ra1e7_N{resolution}", CASE, overrides, DURATION, root / "box_ra1e7", OUTPUTS,
+                                 steady_window_ff=WINDOW)  # fmt: skip
 
 
 def main(argv=None):
@@ -52,7 +56,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     runs = [box_run(n, args.runs) for n in args.resolutions]
     started = time.perf_counter()
-    common.execute_all(runs, args.workers, pack=args.carry)
+    common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
     rows = []
     for n, run in zip(args.resolutions, runs):  # one file per resolution: each is hours of work
         row = common.nusselt_statistics(run, WINDOW, STEADY_TOLERANCE)

@@ -114,7 +114,7 @@ def main(argv=None):
     resolution = 16 if args.quick else args.resolution
     runs = [box_run(gamma, resolution, args.runs, 40.0 if args.quick else DURATION) for gamma in ASPECT_RATIOS]
     started = time.perf_counter()
-    common.execute_all(runs, args.workers, pack=args.carry)
+    common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
     rows = []
     for gamma, run in zip(ASPECT_RATIOS, runs):
         row = common.nusselt_statistics(run, 10.0 if args.quick else WINDOW)

@@ -135,7 +135,7 @@ def main(argv=None):
     floor_run = common.convection_run(f"conduction_N{resolution}", conduction.CASE, floor_overrides,
                                       math.sqrt(RAYLEIGH * 0.71), args.runs / "conduction")  # study 1's run
     started = time.perf_counter()
-    common.execute_all([floor_run, *boxes.values()], args.workers, pack=args.carry)
+    common.execute_all([floor_run, *boxes.values()], args.workers, threads=args.threads, pack=args.carry)
     floor = float(floor_run.diagnostics()["kinetic_energy"][-1]) if floor_run.done() else None
     rows = {name: analyse(run, floor) for name, run in boxes.items()}
     for name, row in rows.items():

@@ -192,7 +192,8 @@ def execute_all(runs: list[CaseRun], workers: int, threads: int = 1, pack: bool 
 
 def parser(description: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=description)
-    p.add_argument("--workers", type=int, default=2, help="cases run at the same time (one thread each)")
+    p.add_argument("--workers", type=int, default=2, help="cases run at the same time")
+    p.add_argument("--threads", type=int, default=1, help="threads of each case (a study's default: one)")
     p.add_argument("--quick", action="store_true", help="the reduced version the slow test runs")
     # resolved here: the CLI runs with the repository root as its working directory
     p.add_argument("--runs", type=lambda s: Path(s).resolve(), default=RUNS, help="where the case outputs go")
@@ -245,11 +246,14 @@ def physical_overrides(overrides: dict) -> dict:
 
 
 def convection_run(name: str, case: Path, overrides: dict, duration_ff: float, root: Path,
-                   outputs: int = 10) -> CaseRun:
-    """A run of ``duration_ff`` free-fall times with a few outputs and no frames."""
+                   outputs: int = 10, steady_window_ff: float | None = None) -> CaseRun:
+    """A run of ``duration_ff`` free-fall times with a few outputs and no frames; with
+    ``steady_window_ff``, one that ends once steady over that window (run.steady_window)."""
     t_ff = free_fall_time(case, physical_overrides(overrides))
     overrides = {**overrides, "run.t_end": duration_ff * t_ff, "output.interval": duration_ff * t_ff / outputs,
                  "render.every": 0}  # fmt: skip
+    if steady_window_ff is not None:
+        overrides["run.steady_window"] = steady_window_ff * t_ff
     return CaseRun(name, case, overrides, root / name)
 
 

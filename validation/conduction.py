@@ -52,7 +52,7 @@ def main(argv=None):
     diffusion_ff = math.sqrt(1000.0 * 0.71)  # L^2 / kappa in t_ff
     run = common.convection_run(f"conduction_N{resolution}", CASE, overrides, diffusion_ff, args.runs / "conduction")
     started = time.perf_counter()
-    common.execute_all([run], 1, pack=args.carry)
+    common.execute_all([run], 1, threads=args.threads, pack=args.carry)
     row = analyse(run)
     print({k: row[k] for k in ("nusselt_bottom", "nusselt_top", "nusselt_volume", "profile_max_deviation_over_dT",
                                "kinetic_energy_max", "kinetic_energy_final") if k in row})  # fmt: skip

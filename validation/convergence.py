@@ -33,7 +33,7 @@ def main(argv=None):
     runs = [heat_transport.periodic_run(RAYLEIGH, n, args.runs, duration_ff=length) for n in resolutions]
     runs += [heat_transport.periodic_run(RAYLEIGH, 24, args.runs, ratio, duration_ff=length) for ratio in smoothing]
     started = time.perf_counter()
-    common.execute_all(runs, args.workers, pack=args.carry)
+    common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
     rows = common.reference_rows(runs, [RAYLEIGH] * len(runs), [REFERENCE] * len(runs), heat_transport.WINDOW)
     done = [r for r in rows if r["status"] == "completed" and r["smoothing_ratio"] == common.SMOOTHING_RATIO]
     order = {}

@@ -49,7 +49,7 @@ def main(argv=None):
     resolution = 16 if args.quick else args.resolution
     runs = [periodic_run(ra, resolution, args.runs, duration_ff=30.0 if args.quick else None) for ra in rayleighs]
     started = time.perf_counter()
-    common.execute_all(runs, args.workers, pack=args.carry)
+    common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
     rows = common.reference_rows(runs, rayleighs, [REFERENCE[ra] for ra in rayleighs], 10.0 if args.quick else WINDOW)
     text = common.nusselt_table(rows)
     print(text)

@@ -32,7 +32,7 @@ def main(argv=None):
     runs = {name: common.CaseRun(name, common.CASES / f"{name}.toml", overrides, args.runs / "helium" / name)
             for name, (overrides, _) in CASES.items()}  # fmt: skip
     started = time.perf_counter()
-    common.execute_all(list(runs.values()), args.workers, pack=args.carry)
+    common.execute_all(list(runs.values()), args.workers, threads=args.threads, pack=args.carry)
     rows = {}
     for name, run in runs.items():
         summary = run.summary() or {}

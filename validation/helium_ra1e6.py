@@ -88,7 +88,7 @@ def main(argv=None):
             "boussinesq": common.CaseRun("boussinesq", CASE, {**boussinesq_limit(), "render.every": 0},
                                          args.runs / "helium_ra1e6" / "boussinesq")}  # fmt: skip
     started = time.perf_counter()
-    common.execute_all(list(runs.values()), args.workers, pack=args.carry)
+    common.execute_all(list(runs.values()), args.workers, threads=args.threads, pack=args.carry)
     rows = {name: row_of(run) for name, run in runs.items()}
     for name, row in rows.items():
         print(name, {k: row.get(k) for k in ("status", "rolls", "nusselt_bottom", "nusselt_top", "nusselt_volume",

@@ -167,7 +167,7 @@ def main(argv=None):
     duration = 20.0 if args.quick else DURATION
     case_runs = runs(rayleighs, resolutions, duration, args.runs)
     started = time.perf_counter()
-    common.execute_all(case_runs, args.workers, pack=args.carry)
+    common.execute_all(case_runs, args.workers, threads=args.threads, pack=args.carry)
     rows = analyse(case_runs, duration)
     per_resolution = {}
     for n in resolutions:

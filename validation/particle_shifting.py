@@ -60,7 +60,7 @@ def main(argv=None):
             rows.append({"cell": f"box Gamma {aspect_ratio:g}, Ra 1e4", "sound_speed_factor": 20.0, "shifting": a,
                          "run": run, "aspect_ratio": aspect_ratio, "window": closed_boxes.WINDOW})  # fmt: skip
     started = time.perf_counter()
-    common.execute_all([r["run"] for r in rows], args.workers, pack=args.carry)
+    common.execute_all([r["run"] for r in rows], args.workers, threads=args.threads, pack=args.carry)
     results = []
     lines = ["| cell | c / U_ff | A | Nu plates | error | Nu volume | spread | velocity noise | dissipation ratio |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip

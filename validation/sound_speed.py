@@ -117,7 +117,7 @@ def main(argv=None):
     expansion = helium_expansion() if "helium" in args.groups else None
     runs = {group: group_runs(group, args.runs, expansion) for group in args.groups}
     started = time.perf_counter()
-    common.execute_all([run for group in args.groups for run in runs[group]], args.workers, pack=args.carry)
+    common.execute_all([run for group in args.groups for run in runs[group]], args.workers, threads=args.threads, pack=args.carry)
     results = {group: summarise(group, runs[group]) for group in args.groups}
     text = table(results)
     print(text)

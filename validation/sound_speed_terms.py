@@ -65,7 +65,7 @@ def main(argv=None):
     rest = {f: common.CaseRun(f"conduction_f{f:g}", common.CASES / "conduction.toml",
                               {"numerics.sound_speed_factor": f, "render.every": 0},
                               args.runs / "sound_speed" / f"conduction_f{f:g}") for f in REST_FACTORS}  # fmt: skip
-    common.execute_all([run for _, _, run in runs] + list(rest.values()), args.workers, pack=args.carry)
+    common.execute_all([run for _, _, run in runs] + list(rest.values()), args.workers, threads=args.threads, pack=args.carry)
     rows = []
     for what, factor, run in runs:
         row = {"change": what, "sound_speed_factor": factor, **common.nusselt_statistics(run, WINDOW)}

@@ -6,7 +6,11 @@ recomputation agrees): Nu = 2.158 (Ra = 1e4), 3.910 (1e5), 6.31 (1e6).
 SmoothedParticles.jl's RBC example is this cell at Ra = 1e6 with 46k particles
 and a support of 6.5 dr; it reports no Nusselt number.
 
-    python validation/square_box.py [--quick] [--resolution 32]
+At Ra = 1e6 the run ends once it is steady (run.steady_window: the halves of the last
+20 t_ff agree within 2 % in each Nusselt estimator and in Re; at most 200 t_ff) and is
+averaged over that window: the time to solution of issue 22 (docs/validation.md §4).
+
+    python validation/square_box.py [--quick] [--resolution 32] [--rayleigh 1e6 --threads 2]
 """
 
 from __future__ import annotations
@@ -17,8 +21,12 @@ import common
 
 CASE = common.CASES / "rbc_ra1e6_box.toml"
 REFERENCE = {1.0e4: 2.158, 1.0e5: 3.910, 1.0e6: 6.31}
-DURATION = {1.0e4: 60.0, 1.0e5: 120.0, 1.0e6: 80.0}
-WINDOW = 15.0
+DURATION = {1.0e4: 60.0, 1.0e5: 120.0, 1.0e6: 200.0}  # t_ff; at Ra 1e6 the longest it may run
+WINDOW = {1.0e4: 15.0, 1.0e5: 15.0, 1.0e6: 20.0}  # t_ff averaged over
+#: Runs that end once steady over their WINDOW (rbcsph.run.steady, its default 2 % tolerance).
+#: A 15 t_ff window of the Ra 1e6 box is too short for its estimators' noise: its halves move
+#: by up to 3.4 % where nothing drifts (docs/validation.md §4).
+STEADY = (1.0e6,)
 
 
 #: Seeded with the one-roll mode cos(pi x / L) at 5 % dT: from random noise the
@@ -29,10 +37,11 @@ ONE_ROLL = {"initial.perturbation": "mode", "initial.wavenumber": 3.141592653589
 SEEDED = (1.0e6,)
 
 
-def box_run(rayleigh, resolution, root, duration_ff):
+def box_run(rayleigh, resolution, root, duration_ff, steady=False):
     overrides = {"fluid.rayleigh": rayleigh, "resolution.particles_per_height": resolution,
                  "output.diagnostics_every": 20, **(ONE_ROLL if rayleigh in SEEDED else {})}  # fmt: skip
-    return common.convection_run(f"Ra{rayleigh:g}_N{resolution}", CASE, overrides, duration_ff, root / "square_box")
+    return common.convection_run(f"Ra{rayleigh:g}_N{resolution}", CASE, overrides, duration_ff, root / "square_box",
+                                 steady_window_ff=WINDOW[rayleigh] if steady else None)  # fmt: skip
 
 
 def main(argv=None):
@@ -42,15 +51,18 @@ def main(argv=None):
     args = p.parse_args(argv)
     rayleighs = (1.0e4,) if args.quick else tuple(args.rayleigh)
     resolution = 16 if args.quick else args.resolution
-    runs = [box_run(ra, resolution, args.runs, 60.0 if args.quick else DURATION[ra]) for ra in rayleighs]
+    runs = [box_run(ra, resolution, args.runs, 60.0 if args.quick else DURATION[ra], not args.quick and ra in STEADY)
+            for ra in rayleighs]  # fmt: skip
     started = time.perf_counter()
-    common.execute_all(runs, args.workers, pack=args.carry)
-    rows = common.reference_rows(runs, rayleighs, [REFERENCE[ra] for ra in rayleighs], 10.0 if args.quick else WINDOW)
+    common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
+    rows = [common.reference_rows([run], [ra], [REFERENCE[ra]], 10.0 if args.quick else WINDOW[ra])[0]
+            for run, ra in zip(runs, rayleighs)]  # fmt: skip
     text = common.nusselt_table(rows)
     print(text)
     name = "square_box_quick.json" if args.quick else f"square_box_N{resolution}.json"
     common.write_results(args.results / name, {
-        "study": "square_box", "quick": args.quick, "aspect_ratio": 1.0, "prandtl": 0.71, "runs": rows,
+        "study": "square_box", "quick": args.quick, "aspect_ratio": 1.0, "prandtl": 0.71, "threads": args.threads,
+        "windows_free_fall_times": {f"{ra:g}": WINDOW[ra] for ra in rayleighs}, "runs": rows,
         "table": text, "smoothedparticles_jl": {"particles": 46000, "support_over_dr": 6.5, "nusselt": None},
         "study_wall_seconds": time.perf_counter() - started,
     })  # fmt: skip

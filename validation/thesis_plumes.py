@@ -32,7 +32,7 @@ def main(argv=None):
     if not args.quick:
         run.overrides["render.every"] = 2  # 7 frames of temperature and velocity
     started = time.perf_counter()
-    common.execute_all([run], 1, pack=args.carry)
+    common.execute_all([run], 1, threads=args.threads, pack=args.carry)
     row = common.nusselt_statistics(run, window_ff=0.3 * duration, steady_tolerance=0.05)
     print({k: row.get(k) for k in ("nusselt_bottom", "nusselt_top", "nusselt_volume", "steady", "mach_max",
                                     "escaped_max", "wall_seconds")})  # fmt: skip

@@ -61,7 +61,7 @@ def main(argv=None):
     runs = {name: common.CaseRun(name, case, {"render.every": 0}, args.runs / "three_d" / name)
             for name, (case, _) in CASES.items()}  # fmt: skip
     started = time.perf_counter()
-    common.execute_all(list(runs.values()), args.workers, pack=args.carry)
+    common.execute_all(list(runs.values()), args.workers, threads=args.threads, pack=args.carry)
     rows = {}
     for name, run in runs.items():
         summary = run.summary() or {}
@@ -81,7 +81,7 @@ def main(argv=None):
         rows[name] = row
         print(name, row)
     onset_runs = [cube_onset_run(f, args.runs) for f in ONSET_FACTORS]
-    common.execute_all(onset_runs, args.workers, pack=args.carry)
+    common.execute_all(onset_runs, args.workers, threads=args.threads, pack=args.carry)
     onset = {"reference_rayleigh_critical": CUBE_CRITICAL, "computed_rayleigh_critical": CUBE_CRITICAL_COMPUTED,
              "runs": []}  # fmt: skip
     for factor, run in zip(ONSET_FACTORS, onset_runs):
