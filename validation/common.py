@@ -326,6 +326,21 @@ def nusselt_table(rows) -> str:
     return "\n".join(lines)
 
 
+def final_state_figure(run: CaseRun, path: Path, field: str = "temperature", size=(1280, 720)) -> None:
+    """The run's last particle frame rendered off-screen (rbcsph.output.render, as ``rbcsph render``)."""
+    from rbcsph.output.render import render_frame
+    from rbcsph.output.vtu import read_frames
+    from rbcsph.run.description import RunDescription
+
+    frame, d = read_frames(run.out)[-1], RunDescription.read(run.out)
+    data = frame.load()
+    speed = float(np.max(data["speed"], initial=0.0)) if field == "velocity" else None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    render_frame(data, field, d.t_cold, d.t_hot, frame.time, d.rayleigh, d.dim, d.height, d.widths, speed, size, path,
+                 periodic=d.periodic)  # fmt: skip
+    print(f"wrote {path}")
+
+
 def nusselt_series_figure(case_runs: list[CaseRun], path: Path, title: str, reference: dict | None = None) -> None:
     """Nu(t) of every run (plates mean solid, volume dotted), one colour per run."""
     import matplotlib

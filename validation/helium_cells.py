@@ -25,6 +25,8 @@ import numpy as np
 CASES = {"helium_5K": ({}, ((80, 28), (64, 20))),
          "helium_5K_ra1e5": ({}, None),
          "helium_strong_nob": ({"render.every": 0}, ((80, 28), (64, 20)))}  # fmt: skip
+#: The cells whose final temperature field docs/helium.md shows.
+FIGURES = {"helium_5K", "helium_strong_nob"}
 
 
 def main(argv=None):
@@ -58,7 +60,22 @@ def main(argv=None):
                                              "difference_from_boussinesq", "escaped_max")})  # fmt: skip
     common.write_results(args.results / "helium_cells.json", {"study": "helium_cells", "runs": rows,
                                                               "study_wall_seconds": time.perf_counter() - started})
+    if not args.no_figures:
+        draw_figures(runs, rows)
     return rows
+
+
+def draw_figures(runs: dict, rows: dict) -> None:
+    """The figures of docs/helium.md: final temperature fields, and Nu(t) of helium_5K beside
+    the Boussinesq state of its roll pattern."""
+    done = {name: run for name, run in runs.items() if rows[name]["status"] == "completed"}
+    for name in sorted(FIGURES & done.keys()):
+        common.final_state_figure(done[name], common.FIGURES / f"{name}_temperature.png")
+    if "helium_5K" in done:
+        fine = rows["helium_5K"].get("boussinesq", {}).get("fine") or {}
+        reference = {"helium_5K": fine["nusselt"]} if fine.get("rolls") == rows["helium_5K"]["rolls"] else None
+        common.nusselt_series_figure([done["helium_5K"]], common.FIGURES / "helium_5K_nusselt.png",
+                                     "helium 5.000 / 5.050 K, Ra 1e4, Gamma 4", reference)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -112,6 +112,8 @@ def main(argv=None):
     if not args.no_figures:
         common.nusselt_series_figure(list(runs.values()), common.FIGURES / "helium_ra1e6_nusselt.png",
                                      "Helium 5 K, Gamma = 4, Ra = 1e6: CoolProp helium and its Boussinesq limit")
+        if helium["status"] == "completed":
+            common.final_state_figure(runs["helium"], common.FIGURES / "helium_ra1e6_temperature.png")
     return rows
 
 
