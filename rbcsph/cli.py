@@ -281,7 +281,8 @@ def _run_loop(args, sim, signals) -> int:
 def _report(summary: dict, steps: int, wall: float, last: dict | None) -> None:
     """The end of a completed run: speed and the mean Nusselt numbers (or the last row's)."""
     rate = steps * summary["particles"] / wall if wall > 0 else math.nan
-    print(f"{summary['status']}: step {summary['steps']}, t = {summary['time']:.6g} / {summary['t_end']:g} s, "
+    steady = " (steady)" if summary.get("ended_by") == "steady" else ""
+    print(f"{summary['status']}{steady}: step {summary['steps']}, t = {summary['time']:.6g} / {summary['t_end']:g} s, "
           f"{steps} steps in {duration(wall)} ({rate:.3g} particle-steps/s)")
     if summary.get("nusselt_bottom_mean") is not None:
         print(f"mean Nu (t >= {summary['average_window_start']:.4g} s): bottom {summary['nusselt_bottom_mean']:.4f}, "

@@ -140,7 +140,8 @@ def test_a_run_ends_steady_where_a_resumed_one_does(tmp_path, capsys):
     assert summary["steady"] == {"window_seconds": 0.05, "tolerance": 0.2, "reached": True}
     assert summary["time"] < 0.1 and summary["average_window_start"] == pytest.approx(summary["time"] - 0.05)
     changes = summary["average_window_halves_changes"]
-    assert max(abs(c) for c in changes.values()) < 0.2 and "at most" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert max(abs(c) for c in changes.values()) < 0.2 and "at most" in out and "completed (steady): step" in out
     steps = summary["steps"]
 
     assert main([QUICKSTART, "--out", str(b), "--no-progress", "--max-steps", str(steps - 35), *TINY, *steady]) == 0

@@ -114,12 +114,12 @@ class Simulation:
                 if stop is not None and stop():
                     interrupted = True
                     break
+            if self.ended_by == "steady":
+                self._final_frame()  # checked like any frame: a bad state fails the run here too
         except Exception as error:
             self._fail(error, started, steps_at_start)
             raise
         self.status = "interrupted" if interrupted else "completed"
-        if self.ended_by == "steady":
-            self._final_frame()
         self._close(started, steps_at_start)
         if self.write:
             self.save_checkpoint()
