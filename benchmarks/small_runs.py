@@ -11,6 +11,10 @@ against the particle count (docs/performance.md, "Small runs"). Prints particle-
 per second and writes JSON.
 
     python benchmarks/small_runs.py HEAD~1 WORKTREE [--threads 1 2] [--samples 8]
+    python benchmarks/small_runs.py fdcf10f HEAD --aspect-ratios 2.0 --recheck NAME
+
+``--recheck NAME`` keeps the file's main report and stores this one under ``rechecks.NAME``
+(the same benchmark re-run on another day or for one size: one result file).
 """
 
 from __future__ import annotations
@@ -97,6 +101,7 @@ def main(argv=None) -> int:
     parser.add_argument("--samples", type=int, default=8, help="A B pairs per size")
     parser.add_argument("--steps", type=int, default=200, help="steps per sample")
     parser.add_argument("--output", type=Path, default=RESULTS / "small_runs.json")
+    parser.add_argument("--recheck", metavar="NAME", help="store the report under rechecks.NAME of --output")
     args = parser.parse_args(argv)
     if args.worker:
         args.threads = args.threads[0]
@@ -119,6 +124,16 @@ def main(argv=None) -> int:
         print(f"threads={threads}: fixed cost per step A {run['fixed_ms_per_step_a']:.3f} ms, "
               f"B {run['fixed_ms_per_step_b']:.3f} ms; per particle-step A {run['ns_per_particle_step_a']:.0f} "
               f"ns, B {run['ns_per_particle_step_b']:.0f} ns", flush=True)  # fmt: skip
+    if args.recheck:
+        from ab_step import commit_of
+
+        for key in ("revision_a", "revision_b"):
+            report[key.replace("revision", "commit")] = commit_of(report[key])
+        main_report = json.loads(args.output.read_text()) if args.output.exists() else {}
+        main_report.setdefault("rechecks", {})[args.recheck] = report
+        args.output.write_text(json.dumps(main_report, indent=1) + "\n")  # its own commits stay as written
+        print(f"wrote {args.output} (rechecks.{args.recheck})")
+        return 0
     return write_report(args.output, report)
 
 
