@@ -13,12 +13,15 @@ run conduction.py
 run heat_transport.py
 run heat_transport.py --resolution 32 --rayleigh 1e5
 run square_box.py
-run square_box.py --resolution 48 --rayleigh 1e6
+run square_box.py --resolution 48 --rayleigh 1e6 --threads 2  # the time-to-solution run: ends once steady
+run steady_window.py
 run convergence.py
 run thesis_plumes.py
 run closed_conduction.py
 run closed_boxes.py
 run box_onset.py
+run box_onset.py --resolution 12 --aspect-ratios 1
+run box_onset.py --resolution 16 --aspect-ratios 1
 run three_d.py
 run helium_cells.py
 run sound_speed.py
