@@ -149,20 +149,8 @@ OUTPUT_KEYS = ("name", "output", "render", "run.on_escape", *RUN_LENGTH_KEYS)
 def physics_keys(case: Case) -> dict:
     """The keys that set what a case computes, flattened to dotted names (a checkpoint's
     fingerprint: a resumed run must continue the same physics)."""
-    flat = {}
-
-    def walk(node, prefix):
-        for key, value in node.items():
-            name = f"{prefix}{key}"
-            if name in OUTPUT_KEYS:
-                continue
-            if isinstance(value, dict):
-                walk(value, f"{name}.")
-            else:
-                flat[name] = list(value) if isinstance(value, tuple) else value
-
-    walk(case.to_dict(), "")
-    return flat
+    return {name: list(value) if isinstance(value, tuple) else value for name, value in flat_keys(case).items()
+            if not any(name == key or name.startswith(f"{key}.") for key in OUTPUT_KEYS)}
 
 
 def flat_keys(case: Case) -> dict:
