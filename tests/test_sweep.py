@@ -126,7 +126,7 @@ def test_a_member_that_only_runs_longer_continues_its_folder(tmp_path):
     assert plan(longer, retry_failed=False) == "extend"
     assert command(longer, "extend", 1)[-2:] == ["--set", "run.max_steps=10"]
     row = run_member(longer.as_dict(), {})
-    assert row["status"] == "completed" and row["action"] == "extend"
+    assert row["status"] == "completed" and row["action"] == "extend" and row["ended_by"] == "max_steps"
     assert _steps(Path(out)) == [0, 5, 10]  # continued: no row written twice, none lost
     assert plan(longer, retry_failed=False) == "skip"
     hotter = Member("a", QUICKSTART, (*TINY, "output.diagnostics_every=5", "run.max_steps=10", "plates.t_hot=306"),

@@ -15,8 +15,8 @@ from pathlib import Path
 from rbcsph.sweep.member import INTERRUPTED_CODES, SUMMARY, Member, read_json
 
 #: Columns taken from summary.json as they are.
-SUMMARY_COLUMNS = ("rayleigh", "prandtl", "particles", "fluid_particles", "steps", "time", "t_end", "wall_seconds",
-                   "mach_max", "escaped_max")
+SUMMARY_COLUMNS = ("rayleigh", "prandtl", "particles", "fluid_particles", "steps", "time", "t_end", "ended_by",
+                   "wall_seconds", "mach_max", "escaped_max")
 NUSSELT = ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds")
 DEFAULT_WINDOW = 0.3  # rbcsph/config/schema.py: run.average_window
 

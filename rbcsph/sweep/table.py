@@ -15,7 +15,7 @@ from pathlib import Path
 CSV, JSON = "sweep.csv", "sweep.json"
 #: The columns after the member's name and its varied keys.
 COLUMNS = ("status", "reason", "rayleigh", "prandtl", "particles", "fluid_particles", "steps", "time", "t_end",
-           "wall_seconds", "nusselt_bottom", "nusselt_top", "nusselt_volume", "nusselt_window_start", "reynolds",
+           "ended_by", "wall_seconds", "nusselt_bottom", "nusselt_top", "nusselt_volume", "nusselt_window_start", "reynolds",
            "mach_max", "escaped_max", "exit_code", "action", "host", "process_seconds", "out", "overrides")
 
 
