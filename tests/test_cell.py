@@ -19,6 +19,7 @@ from rbcsph.run.diagnostics import profile
 from rbcsph.build import build_simulation
 from rbcsph.run.summary import non_boussinesq
 from rbcsph.setup.initial_state import Plates
+from rbcsph.sph.lattice_sums import lattice_conductivity
 
 CASES = Path(__file__).parents[1] / "cases"
 
@@ -77,10 +78,16 @@ def test_conduction_profile_is_linear(conduction_run):
     assert error < 0.01, f"profile error {error:.4f} dT"
 
 
-def test_conduction_nusselt_is_one(conduction_run):
-    record = conduction_run.record()
-    assert record["nusselt_bottom"] == pytest.approx(1.0, abs=0.03)
-    assert record["nusselt_top"] == pytest.approx(1.0, abs=0.03)
+def test_conduction_nusselt_is_the_lattice_conductivity(conduction_run):
+    """Both plates pass lambda dT A / L times the lattice's conduction ratio
+    M / (1 + delta)^2 (rbcsph/sph/lattice_sums.py; 0.9970 on the hexagonal lattice at
+    h/dr 2.2): no deficit beyond the interior operator's, so none at the plates. The
+    tolerance is the stretch of the lattice to fit L/dr 16 (< 2 %, the ratio moves by
+    1e-4); h/dr 2.0 would be 1.3e-3 lower, a plate offset of 0.1 dr about 1 % off."""
+    sim, record = conduction_run, conduction_run.record()
+    expected = lattice_conductivity(sim.solver.kernel, sim.geometry.lattice, sim.geometry.spacing)
+    assert record["nusselt_bottom"] == pytest.approx(expected["conductivity_ratio"], abs=3e-4)
+    assert record["nusselt_top"] == pytest.approx(expected["conductivity_ratio"], abs=3e-4)
     assert record["escaped"] == 0
     assert record["max_speed"] < 1e-3 * conduction_run.fluid.free_fall_velocity
 
