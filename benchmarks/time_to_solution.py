@@ -53,13 +53,30 @@ def cost(row: dict) -> float:
     return 1e6 * row["wall_seconds"] / (row["particles"] * row["steps"])
 
 
-def rows(before: str) -> list[dict]:
+def studies(before: str) -> list[tuple[str, dict, dict | None]]:
+    """(name, results, the same results at BEFORE) of every study, and of every part of a
+    study that is written in parts (validation/common.py: write_results), which at
+    BEFORE may still have been a file of its own, <study>_<part>.json."""
     found = []
     for path in sorted(STUDIES.glob("*.json")):
-        after = dict(runs_in(json.loads(path.read_text())))
-        earlier = dict(runs_in(study_at(before, path.name)))  # runs_in(None) yields nothing
+        data = json.loads(path.read_text())
+        if "parts" not in data:
+            found.append((path.stem, data, study_at(before, path.name)))
+            continue
+        earlier = study_at(before, path.name) or {}
+        for part, results in data["parts"].items():
+            then = earlier.get("parts", {}).get(part) or study_at(before, f"{path.stem}_{part}.json")
+            found.append((f"{path.stem}_{part}", results, then))
+    return found
+
+
+def rows(before: str) -> list[dict]:
+    found = []
+    for study, results, then_results in studies(before):
+        after = dict(runs_in(results))
+        earlier = dict(runs_in(then_results))  # runs_in(None) yields nothing
         for name, row in after.items():
-            entry = {"study": path.stem, "run": name, "particles": row["particles"], "steps": row["steps"],
+            entry = {"study": study, "run": name, "particles": row["particles"], "steps": row["steps"],
                      "particle_steps": row["particles"] * row["steps"], "wall_seconds": row["wall_seconds"],
                      "microseconds_per_particle_step": cost(row), "git_commit": row.get("git_commit"),
                      "wall_seconds_split": row.get("wall_seconds_split")}  # fmt: skip

@@ -1,11 +1,14 @@
-"""Carrying an unfinished validation run into the tree and back (validation/common.py).
+"""Carrying an unfinished validation run into the tree and back, and study results
+written piece by piece (validation/common.py).
 
 The long studies outlast a checkout: ``--carry`` packs a run's resumable state into
 validation/carried/, and the study's next start unpacks it byte for byte into an empty
-run folder, from which the run resumes as after any interruption.
+run folder, from which the run resumes as after any interruption. A study run one
+resolution at a time keeps one result file, each resolution a part of it.
 """
 
 import gzip
+import json
 import sys
 from pathlib import Path
 
@@ -49,3 +52,15 @@ def test_pack_carries_the_unfinished_runs_and_ends_the_study(unfinished, capsys)
     assert stopped.value.code == 0
     assert (common.CARRIED / "study" / run.name / "checkpoint.npz").is_file()
     assert "carried in" in capsys.readouterr().out
+
+
+def test_a_study_written_in_parts_keeps_one_file_and_replaces_only_its_part(tmp_path):
+    path = tmp_path / "box_onset.json"
+    common.write_results(path, {"study": "box_onset", "boxes": [1]}, part="N24")
+    common.write_results(path, {"study": "box_onset", "boxes": [2]}, part="N12")
+    common.write_results(path, {"study": "box_onset", "boxes": [3]}, part="N24")
+    data = json.loads(path.read_text())
+    assert data["study"] == "box_onset" and list(data["parts"]) == ["N12", "N24"]
+    assert [data["parts"][p]["boxes"] for p in ("N12", "N24")] == [[2], [3]]
+    assert all("git_commit" in part for part in data["parts"].values())
+    assert list(tmp_path.iterdir()) == [path]

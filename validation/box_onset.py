@@ -120,9 +120,10 @@ def main(argv=None):
         print(f"Gamma {gamma:g}: Ra_c {entry.get('rayleigh_critical', float('nan')):.1f} against {ref['rayleigh']:.1f}"
               f" ({100 * entry.get('error', float('nan')):+.2f} %); sigma "
               + ", ".join(f"{r.get('sigma', float('nan')):+.3f}" for r in rows))  # fmt: skip
-    common.write_results(args.results / ("box_onset_quick.json" if args.quick else f"box_onset_N{resolution}.json"), {
+    common.write_results(args.results / ("box_onset_quick.json" if args.quick else "box_onset.json"), {
         "study": "box_onset", "quick": args.quick, "prandtl": 0.71, "fit_diffusion_times": FIT,
-        "boxes": results, "study_wall_seconds": time.perf_counter() - started})  # fmt: skip
+        "boxes": results, "study_wall_seconds": time.perf_counter() - started},
+        part=None if args.quick else f"N{resolution}")  # fmt: skip
     if not args.no_figures and not args.quick:
         figure(results, common.FIGURES / f"validation_box_onset_N{resolution}.png")
     return results

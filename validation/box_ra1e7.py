@@ -18,7 +18,7 @@ commit); the next start restores them and resumes, and drops them once they comp
 
     python validation/box_ra1e7.py [--resolutions 96 128] [--workers 2] [--carry]
 
-writes results/box_ra1e7_N96.json and _N128.json (and a figure each).
+writes results/box_ra1e7.json (parts N96 and N128) and a figure per resolution.
 """
 
 from __future__ import annotations
@@ -58,18 +58,18 @@ def main(argv=None):
     started = time.perf_counter()
     common.execute_all(runs, args.workers, threads=args.threads, pack=args.carry)
     rows = []
-    for n, run in zip(args.resolutions, runs):  # one file per resolution: each is hours of work
+    for n, run in zip(args.resolutions, runs):  # each resolution its own part: each is hours of work
         row = common.nusselt_statistics(run, WINDOW, STEADY_TOLERANCE)
         row.update(rayleigh=RAYLEIGH, reference=REFERENCE)
         rows.append(row)
         text = common.nusselt_table([row])
         print(text)
-        common.write_results(args.results / f"box_ra1e7_N{n}.json", {
+        common.write_results(args.results / "box_ra1e7.json", {
             "study": "box_ra1e7", "aspect_ratio": 1.0, "prandtl": PRANDTL, "rayleigh": RAYLEIGH,
             "references": REFERENCE_SOURCES, "duration_free_fall_times": DURATION, "window_free_fall_times": WINDOW,
             "steady_tolerance": STEADY_TOLERANCE, "runs": [row], "table": text,
             "study_wall_seconds": time.perf_counter() - started,
-        })  # fmt: skip
+        }, part=f"N{n}")  # fmt: skip
         if not args.no_figures:
             common.nusselt_series_figure([run], common.FIGURES / f"validation_box_ra1e7_N{n}.png",
                                          f"Square box, Ra = 1e7, Pr = 0.7, L/dr = {n}", {run.name: REFERENCE})  # fmt: skip

@@ -124,9 +124,9 @@ def main(argv=None):
         rows.append(row)
     text = common.nusselt_table(rows)
     print(text)
-    common.write_results(args.results / ("closed_boxes_quick.json" if args.quick else f"closed_boxes_N{resolution}.json"), {
+    common.write_results(args.results / ("closed_boxes_quick.json" if args.quick else "closed_boxes.json"), {
         "study": "closed_boxes", "quick": args.quick, "prandtl": 0.71, "runs": rows, "table": text,
-        "study_wall_seconds": time.perf_counter() - started})  # fmt: skip
+        "study_wall_seconds": time.perf_counter() - started}, part=None if args.quick else f"N{resolution}")  # fmt: skip
     if not args.no_figures and not args.quick:
         common.nusselt_series_figure(runs, common.FIGURES / f"validation_closed_boxes_N{resolution}.png",
                                      f"Closed boxes Gamma = 2, 4, Ra = 1e4, L/dr = {resolution}",

@@ -214,12 +214,23 @@ def provenance() -> dict:
     }
 
 
-def write_results(path: Path, data: dict) -> Path:
+def write_results(path: Path, data: dict, part: str | None = None) -> Path:
+    """Write a study's results (with provenance) to ``path``, atomically.
+
+    ``part`` names one piece of a study that is run piece by piece (one resolution, one
+    start): the file keeps every part under "parts", each with its own provenance, and
+    this call replaces only its own, so that a study has one result file.
+    """
     from rbcsph.output.files import write_json
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_json(path, {**provenance(), **data})
-    print(f"wrote {path}")
+    record = {**provenance(), **data}
+    if part is not None:
+        parts = json.loads(path.read_text()).get("parts", {}) if path.exists() else {}
+        parts[part] = record
+        record = {"study": data.get("study", path.stem), "parts": dict(sorted(parts.items()))}
+    write_json(path, record)
+    print(f"wrote {path}" + (f" (part {part})" if part else ""))
     return path
 
 

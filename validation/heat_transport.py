@@ -53,12 +53,12 @@ def main(argv=None):
     rows = common.reference_rows(runs, rayleighs, [REFERENCE[ra] for ra in rayleighs], 10.0 if args.quick else WINDOW)
     text = common.nusselt_table(rows)
     print(text)
-    name = "heat_transport_quick.json" if args.quick else f"heat_transport_N{resolution}.json"
+    name = "heat_transport_quick.json" if args.quick else "heat_transport.json"
     common.write_results(args.results / name, {
         "study": "heat_transport_periodic", "quick": args.quick, "aspect_ratio": ASPECT, "prandtl": 0.71,
         "window_free_fall_times": WINDOW, "steadiness": "window half-means of each Nu within 1 %",
         "runs": rows, "table": text, "study_wall_seconds": time.perf_counter() - started,
-    })  # fmt: skip
+    }, part=None if args.quick else f"N{resolution}")  # fmt: skip
     if not args.no_figures and not args.quick:
         common.nusselt_series_figure(runs, common.FIGURES / f"validation_heat_transport_N{resolution}.png",
                                      f"Periodic cell, Gamma = {ASPECT}, L/dr = {resolution}",
