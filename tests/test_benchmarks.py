@@ -26,7 +26,10 @@ def test_time_to_solution_reads_every_study_file(tmp_path):
                              str(output)], capture_output=True, text=True, timeout=120)  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
     runs = json.loads(output.read_text())["runs"]
-    studies = {path.stem for path in (BENCHMARKS.parent / "validation" / "results").glob("*.json")}
+    studies = set()  # a study file's name, or <name>_<part> for each part of a study written in parts
+    for path in (BENCHMARKS.parent / "validation" / "results").glob("*.json"):
+        parts = json.loads(path.read_text()).get("parts")
+        studies |= {f"{path.stem}_{part}" for part in parts} if parts else {path.stem}
     assert {r["study"] for r in runs} <= studies and len(runs) > 10
     for r in runs:
         assert r["microseconds_per_particle_step"] == 1e6 * r["wall_seconds"] / (r["particles"] * r["steps"])
