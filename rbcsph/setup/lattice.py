@@ -1,34 +1,17 @@
 """Initial particle lattices (NumPy, set-up only).
 
-The lattice matters for accuracy: on a square lattice the fourth moment of
-the kernel gradient is anisotropic, and the central-force viscosity of a shear
-wave along an axis comes out at 0.88 of the input at h/dr = 1.5 (0.96 at 2.0;
-docs/method.md §1). The hexagonal lattice in 2-D has isotropic fourth-rank lattice
-sums, which puts the same moment within 1 % for h/dr >= 1.3; in 3-D the
-body-centred cubic lattice is within 1.5 % at h/dr = 1.5 (simple cubic: 0.93).
+The lattice matters for accuracy: on a square lattice the fourth moment of the
+kernel gradient is anisotropic and the central-force viscosity of a shear wave
+depends on its direction; the hexagonal lattice (2-D) and the body-centred cubic
+lattice (3-D) have isotropic moments to within 1-1.5 % (docs/method.md §1).
 ``dr`` is always the mean spacing, (volume per particle)^(1/d).
 
-The smoothing ratio matters for stability: under a positive pressure P (the
-background pressure against tensile instability) a lattice can be an unstable
-equilibrium of the SPH energy. Measured in a periodic box at P = 0.25 rho c^2
-(benchmarked growth of 1e-6 noise over 120 dr/c): the hexagonal lattice grows
-by ~700x at h/dr = 1.45-1.5 and ~8x at 2.0 (alternate rows sliding), but stays
-at the noise level at 1.2-1.4 and 1.7-1.8 and 2.2; bcc grows at 1.4-1.5 and 2.0
-and is stable at 1.3 and 1.7-1.8; the square lattice grows slowly at 1.5 and is
-stable at 2.0.
-
-It also sets the accuracy of a convecting (disordered) particle fluid, which
-no lattice test sees: at fixed h/dr the SPH error has a part that does not
-shrink with dr (the particle-noise, or discretisation, error). Measured in the
-periodic Ra = 1e4 cell (docs/validation.md §5): Nu is 5 % low at h/dr = 1.7 at
-every L/dr from 16 to 32; at L/dr = 24 it is 2.2 % low at 2.0, 1.2 % at 2.2 and
-0.8 % at 2.4, and the velocity noise left over a smooth fit falls from 6.6 % to
-4.7 % of the rms speed. Without the repulsive core (docs/method.md §4) a particle
-got through a plate at 2.4. Hence the 2-D default 2.2 (stable
-hexagonal lattice, ~57 neighbours). In 3-D the periodic roll cell at Ra = 5000
-(docs/validation.md §7) gives Nu 2.6 % low at h/dr 1.7 and 0.6 % low at 2.0,
-so the 3-D default is 2.0 (~270 neighbours); the shipped cases have no
-background pressure, under which bcc at 2.0 would drift off its lattice.
+The smoothing ratio h/dr matters for stability (under a positive pressure some
+ratios make the lattice an unstable equilibrium of the SPH energy) and for the
+accuracy of a convecting, disordered particle fluid, whose error at fixed h/dr does
+not shrink with dr. The defaults, 2.2 in 2-D and 2.0 in 3-D, are stable lattices
+with the smallest Nusselt error the measurements of docs/method.md §2 found at an
+affordable neighbour count.
 """
 
 
