@@ -32,10 +32,10 @@ WINDOW = {1.0e4: 15.0, 1.0e5: 15.0, 1.0e6: 20.0}  # t_ff averaged over
 STEADY = (1.0e6,)
 
 
-#: Seeded with the one-roll mode cos(pi x / L) at 5 % dT: from random noise the
-#: L/dr = 48 run settled after ~70 t_ff into two rolls stacked one above the
-#: other (Nu 4.5), a different state from the one-roll reference
-#: (results/square_box.json, part N48_from_noise: square_box.py --from-noise).
+#: Seeded with the one-roll mode cos(pi x / L) at 5 % dT, the state of the reference: a
+#: Gamma = 1 cell at this Ra has more than one stable state, and from random noise the
+#: run's state is the noise's to choose (results/square_box.json, part N48_from_noise:
+#: square_box.py --from-noise; docs/validation.md §4).
 ONE_ROLL = {"initial.perturbation": "mode", "initial.wavenumber": 3.141592653589793, "initial.amplitude": 0.05}
 SEEDED = (1.0e6,)
 
@@ -80,8 +80,7 @@ def main(argv=None):
                                      f"Square box, side walls, L/dr = {resolution}",
                                      {r.name: REFERENCE[ra] for ra, r in zip(rayleighs, runs)})  # fmt: skip
         if args.from_noise:  # the flow state it reached, which docs/validation.md §4 shows
-            for field in ("temperature", "velocity"):
-                common.final_state_figure(runs[0], common.FIGURES / f"validation_square_box_{part}_{field}.png", field)
+            common.final_state_figure(runs[0], common.FIGURES / f"validation_square_box_{part}_temperature.png")
     return rows
 
 
