@@ -70,3 +70,24 @@ def test_loaded_rows_decide_as_rows_fed_one_by_one():
     resumed.load({"time": times[:cut], **{n: values[:cut] for n in QUANTITIES}})
     assert resumed.steady is None
     assert feed(resumed, times[cut:], values[cut:]) == unbroken
+
+
+def test_the_running_sums_give_the_halves_test_of_the_window():
+    """SteadyWatch (running sums, 3,000 rows: its buffers grow twice) decides at the first row
+    where halves_changes over that row's window passes, with the same changes to round-off."""
+    rng = np.random.default_rng(5)
+    times = np.cumsum(rng.uniform(0.005, 0.015, 3000))
+    values = {name: 2.0 + np.exp(-times / (4.0 + k)) + 0.01 * rng.standard_normal(times.size)
+              for k, name in enumerate(QUANTITIES)}  # fmt: skip
+    watch, window, tolerance = SteadyWatch(6.0, 0.01), 6.0, 0.01
+    for i, now in enumerate(times):
+        decided = watch.add({"time": now, **{n: v[i] for n, v in values.items()}})
+        expected = None
+        if now >= window:
+            expected = halves_changes(times[: i + 1], {n: v[: i + 1] for n, v in values.items()}, now - window, now)
+        if decided:
+            assert expected is not None and all(abs(c) < tolerance for c in expected.values())
+            assert watch.steady == pytest.approx(expected, rel=1e-9, abs=1e-12)
+            break
+        assert expected is None or not all(abs(c) < tolerance for c in expected.values())
+    assert watch.steady is not None and i > 1024

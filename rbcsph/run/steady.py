@@ -11,8 +11,6 @@ docs/validation.md §4 "Time to solution").
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 QUANTITIES = ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds")
@@ -42,14 +40,18 @@ class SteadyWatch:
     """Whether the last ``window`` seconds of the rows seen so far are steady within ``tolerance``.
 
     ``add(row)`` after each diagnostics row; ``steady`` is then the changes of the first
-    steady window (and stays set), ``None`` before.
+    steady window (and stays set), ``None`` before. The halves' means come from running
+    sums over every row seen, so a row costs two binary searches, not a pass over the
+    window (halves_changes's test on the same rows, to round-off).
     """
 
     def __init__(self, window: float, tolerance: float):
         self.window, self.tolerance = window, tolerance
-        self.rows: deque = deque()
         self.steady: dict | None = None
         self.window_start: float | None = None
+        self.count = 0
+        self._times = np.empty(1024)
+        self._sums = np.zeros((1025, len(QUANTITIES)))  # _sums[k]: sum of the first k rows
 
     def __repr__(self):
         return f"SteadyWatch(window={self.window:g} s, tolerance={self.tolerance:g}, steady={self.steady is not None})"
@@ -62,19 +64,35 @@ class SteadyWatch:
         for values in zip(*(series[name] for name in names)):
             self.add(dict(zip(names, values)))
 
+    def _append(self, now: float, values) -> None:
+        if self.count == self._times.size:
+            self._times = np.concatenate([self._times, np.empty(self._times.size)])
+            self._sums = np.concatenate([self._sums, np.zeros((self._times.size - self.count, len(QUANTITIES)))])
+        self._times[self.count] = now
+        self._sums[self.count + 1] = self._sums[self.count] + values
+        self.count += 1
+
     def add(self, row: dict) -> bool:
         """Record a row; True once the window that ends at it (or an earlier one) is steady."""
         if self.steady is not None:
             return True
         now = float(row["time"])
-        self.rows.append((now, *(float(row[name]) for name in QUANTITIES)))
-        while self.rows and self.rows[0][0] < now - self.window:
-            self.rows.popleft()
+        self._append(now, [float(row[name]) for name in QUANTITIES])
         if now < self.window:  # the window reaches back to the start
             return False
-        table = np.array(self.rows)
-        changes = halves_changes(table[:, 0], dict(zip(QUANTITIES, table[:, 1:].T)), now - self.window, now)
-        if changes is not None and all(abs(c) < self.tolerance for c in changes.values()):
-            self.steady, self.window_start = changes, now - self.window
+        times, start = self._times[: self.count], now - self.window
+        first = int(np.searchsorted(times, start, side="left"))
+        middle = int(np.searchsorted(times, 0.5 * (start + now), side="left"))
+        last = self.count  # rows after ``now`` do not exist yet
+        if middle - first < MIN_ROWS_PER_HALF or last - middle < MIN_ROWS_PER_HALF:
+            return False
+        s = self._sums
+        mean = (s[last] - s[first]) / (last - first)
+        difference = (s[last] - s[middle]) / (last - middle) - (s[middle] - s[first]) / (middle - first)
+        changes = {}
+        for k, name in enumerate(QUANTITIES):
+            changes[name] = float(difference[k] / abs(mean[k])) if mean[k] != 0 else (0.0 if difference[k] == 0 else np.inf)
+        if all(abs(c) < self.tolerance for c in changes.values()):
+            self.steady, self.window_start = changes, start
             return True
         return False
