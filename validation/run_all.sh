@@ -14,6 +14,7 @@ run heat_transport.py
 run heat_transport.py --resolution 32 --rayleigh 1e5
 run square_box.py
 run square_box.py --resolution 48 --rayleigh 1e6 --threads 2  # the time-to-solution run: ends once steady
+run square_box.py --resolution 48 --rayleigh 1e6 --from-noise  # the same cell from random noise (§4)
 run steady_window.py
 run convergence.py
 run thesis_plumes.py
