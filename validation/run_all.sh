@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every validation study (those of docs/validation.md §1-7 and docs/helium.md), two single-threaded cases at a time,
-# with the runs that docs/validation.md quotes. About four hours on a 2-core machine, and
+# with the runs that docs/validation.md quotes. About five hours on a 2-core machine, and
 # about ten more for the two high-Ra studies at the end (helium_ra1e6.py, box_ra1e7.py);
 # each study skips runs that are already done (pass --runs DIR through RUNS=DIR).
 set -u
