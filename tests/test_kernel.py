@@ -7,6 +7,7 @@ import pytest
 from scipy import integrate
 
 from rbcsph.sph.kernel import NORMALISATION, WendlandC2
+from rbcsph.sph.lattice_sums import lattice_conductivity
 
 SPHERE_AREA = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}  # surface of the unit sphere in d dims
 
@@ -83,13 +84,8 @@ def test_lattice_sums_tend_to_the_continuum(lattice, dim):
     """The lattice sums of the conduction ratio (rbcsph/sph/lattice_sums.py) approach the
     integrals, sum W V0 -> 1 and V0 sum z^2 (-W'/r) -> 1, as the support spans more sites,
     and at the 2-D default h/dr 2.2 the hexagonal ratio is 0.997 (docs/physics.md §3)."""
-    from rbcsph.sph.lattice_sums import lattice_conductivity
-
-    errors = []
-    for ratio in (2.2, 4.0):
-        sums = lattice_conductivity(WendlandC2(dim, ratio), lattice, 1.0)
-        errors.append(max(abs(sums["second_moment"] - 1.0), abs(sums["summed_density_error"])))
+    sums = {ratio: lattice_conductivity(WendlandC2(dim, ratio), lattice, 1.0) for ratio in (2.2, 4.0)}
+    errors = [max(abs(s["second_moment"] - 1.0), abs(s["summed_density_error"])) for s in sums.values()]
     assert errors[1] < 2e-4 and errors[1] < 0.2 * errors[0]
     if lattice == "hexagonal":
-        sums = lattice_conductivity(WendlandC2(2, 2.2), "hexagonal", 1.0)
-        assert sums["conductivity_ratio"] == pytest.approx(0.99703, abs=1e-5)
+        assert sums[2.2]["conductivity_ratio"] == pytest.approx(0.99703, abs=1e-5)
