@@ -18,6 +18,11 @@ QUANTITIES = ("nusselt_bottom", "nusselt_top", "nusselt_volume", "reynolds")
 MIN_ROWS_PER_HALF = 5
 
 
+def relative_change(difference: float, mean: float) -> float:
+    """The halves' difference over the window's mean (0 or inf where that mean is 0)."""
+    return float(difference / abs(mean)) if mean != 0 else (0.0 if difference == 0 else np.inf)
+
+
 def halves_changes(times, series: dict, start: float, end: float) -> dict[str, float] | None:
     """(second-half mean − first-half mean) / window mean of each of QUANTITIES over the
     rows with ``start <= time <= end``; None where a half has fewer than MIN_ROWS_PER_HALF rows."""
@@ -32,7 +37,7 @@ def halves_changes(times, series: dict, start: float, end: float) -> dict[str, f
         values = np.asarray(series[name], dtype=float)
         mean = values[window].mean()
         difference = values[second].mean() - values[first].mean()
-        changes[name] = float(difference / abs(mean)) if mean != 0 else (0.0 if difference == 0 else np.inf)
+        changes[name] = relative_change(difference, mean)
     return changes
 
 
@@ -89,9 +94,7 @@ class SteadyWatch:
         s = self._sums
         mean = (s[last] - s[first]) / (last - first)
         difference = (s[last] - s[middle]) / (last - middle) - (s[middle] - s[first]) / (middle - first)
-        changes = {}
-        for k, name in enumerate(QUANTITIES):
-            changes[name] = float(difference[k] / abs(mean[k])) if mean[k] != 0 else (0.0 if difference[k] == 0 else np.inf)
+        changes = {name: relative_change(difference[k], mean[k]) for k, name in enumerate(QUANTITIES)}
         if all(abs(c) < self.tolerance for c in changes.values()):
             self.steady, self.window_start = changes, start
             return True
