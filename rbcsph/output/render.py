@@ -58,8 +58,10 @@ def check_rendering(timeout: float = 180.0) -> None:
                                        timeout=timeout, env=egl)  # fmt: skip
                 if quiet.returncode == 0 and "WARN" not in quiet.stderr:
                     os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+                    _probe_result = ""  # that was the probe: EGL works
             except (subprocess.TimeoutExpired, OSError):
                 pass
+    if _probe_result is None:
         try:
             done = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=timeout)
             lines = [line for line in done.stderr.splitlines() if line.strip()]
