@@ -8,6 +8,7 @@ settling run: the tests that need a running convection cell (outputs, rendering,
 failures) build it, so that its kernels compile once.
 """
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -17,6 +18,12 @@ from rbcsph.config.case import case_from_dict
 from rbcsph.config.runtime import init_taichi
 
 QUICKSTART = Path(__file__).resolve().parents[1] / "cases" / "quickstart.toml"
+
+# Each pytest-xdist worker (and the runs it starts) keeps its own Taichi kernel cache: two
+# processes cannot hold one cache's lock at once, and the one that fails skips saving.
+_worker = os.environ.get("PYTEST_XDIST_WORKER")
+if _worker and "TI_OFFLINE_CACHE_FILE_PATH" not in os.environ:
+    os.environ["TI_OFFLINE_CACHE_FILE_PATH"] = str(Path.home() / ".cache" / "taichi" / f"ticache-{_worker}")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from rbcsph.cli import _normalise, main
+from rbcsph.config.case import load_case
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = sorted((ROOT / "cases").glob("*.toml"))
@@ -30,7 +31,19 @@ def no_taichi(monkeypatch):
     monkeypatch.setattr("rbcsph.config.runtime.init_taichi", refuse)
 
 
-@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+#: One case per code path runs in the default suite: the periodic and the walled 2-D cell, the
+#: stiffened gas, real helium and 3-D walls; every shipped case runs under ``pytest -m slow``.
+DEFAULT_CASES = {"quickstart", "rbc_ra1e6_box", "thesis_plumes", "helium_strong_nob", "rbc3d_cube"}
+
+
+def test_every_case_file_loads():
+    """Each shipped case validates (the schema and its cross-checks), without Taichi."""
+    for path in CASES:
+        assert load_case(path).name == path.stem
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, id=p.stem, marks=() if p.stem in DEFAULT_CASES else pytest.mark.slow)
+                                  for p in CASES])  # fmt: skip
 def test_every_case_runs(path, tmp_path, capsys):
     code = main([str(path), "--out", str(tmp_path), "--max-steps", "3", "--no-progress", *TINY])
     err = capsys.readouterr().err

@@ -72,12 +72,10 @@ def cli(*args, wait=True):
 
 
 def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
-    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    """Run c is the same case and seed as a, in other processes, SIGKILLed and resumed on the
+    way: its diagnostics equal a's bitwise, which shows both the reproducibility and the resume."""
+    a, c = tmp_path / "a", tmp_path / "c"
     assert cli(QUICKSTART, "--out", str(a), *REPRO) == 0
-    assert cli(QUICKSTART, "--out", str(b), *REPRO) == 0
-    assert (a / "diagnostics.csv").read_bytes() == (b / "diagnostics.csv").read_bytes()
-    assert json.loads((a / "summary.json").read_text())["git_commit"] == json.loads(
-        (b / "summary.json").read_text())["git_commit"]  # fmt: skip
     # SIGKILL: no handler runs; at most the data since the last output is lost.
     longer = [a if a != "run.max_steps=60" else "run.max_steps=100000" for a in REPRO]
     process = cli(QUICKSTART, "--out", str(c), *longer, wait=False)
@@ -94,6 +92,8 @@ def test_same_seed_gives_identical_diagnostics_and_sigkill_resumes(tmp_path):
     assert load_checkpoint(c / "checkpoint.npz")[1]["step"] < 60
     assert cli("--resume", str(c), "--max-steps", "60", "--no-progress") == 0
     assert (c / "diagnostics.csv").read_bytes() == (a / "diagnostics.csv").read_bytes()
+    assert json.loads((a / "summary.json").read_text())["git_commit"] == json.loads(
+        (c / "summary.json").read_text())["git_commit"]  # fmt: skip
     # One thread runs the particle loops serially (no thread-pool dispatch): the same
     # physics, compiled differently, so equal to round-off rather than bitwise. (This
     # small case runs serial loops with any thread count: runtime.PARALLEL_MIN_PARTICLES.)

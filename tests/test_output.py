@@ -157,7 +157,7 @@ def test_python_api_and_cli_write_the_same_run_directory(tmp_path):
     from rbcsph.config.case import load_case
 
     overrides = ["resolution.particles_per_height=12", "initial.settle_time=0.5", "run.max_steps=16",
-                 "output.interval=0.002", "output.diagnostics_every=4", "render.every=2"]  # fmt: skip
+                 "output.interval=0.002", "output.diagnostics_every=4", "render.every=2", "render.size=[320, 180]"]  # fmt: skip
     api, cli = tmp_path / "api", tmp_path / "cli"
     build_simulation(load_case(QUICKSTART, overrides), output=api).run()
     assert main([str(QUICKSTART), "--out", str(cli), "--no-progress", *(a for o in overrides for a in ("--set", o))]) == 0

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 QUICKSTART = str(ROOT / "cases" / "quickstart.toml")
 # Tiny cell; dt ~ 2.5e-4 s, so an output (and a checkpoint) every ~8 steps.
 TINY = ["--set", "resolution.particles_per_height=12", "--set", "initial.settle_time=0.5",
-        "--set", "output.interval=0.002", "--set", "output.diagnostics_every=5"]
+        "--set", "output.interval=0.002", "--set", "output.diagnostics_every=5", "--set", "render.size=[320, 180]"]
 
 
 def assert_same_state(a: Path, b: Path):

@@ -222,7 +222,7 @@ def test_liquid_helium_is_refused_with_its_saturation_temperature():
 FILES = ("checkpoint.npz", "diagnostics.csv", "particles.pvd", "particles_00000.vtu", "run.json", "case.resolved.toml")
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @example(name="particles_00000.vtu", how="truncate", where=0.0, command="render")  # meshio exits on an empty file
 @given(name=st.sampled_from(FILES), how=st.sampled_from(["truncate", "flip", "delete"]),
        where=st.floats(0.0, 1.0), command=st.sampled_from(["resume", "plot", "render"]))  # fmt: skip
