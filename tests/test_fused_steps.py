@@ -7,6 +7,7 @@ periodic cell and in a closed box (side-wall image conduction), the same landing
 end time and the same stop at an output time, and a NaN must still stop the run.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -80,6 +81,10 @@ def test_the_wall_time_measurement_leaves_the_run_bitwise_unchanged():
     assert cost.steps_measured > 0 and cost.seconds_per_step > 0
     assert set(cost.seconds_per_action) == {"diagnostics", "health"} and cost.seconds_per_action["diagnostics"] > 0
     assert measured.solver.step_count == 0 and measured.solver.time == 0.0
+    # A run of three steps is measured over three (after the one that compiles), and twice
+    # measured is still the unmeasured run below.
+    measured.control = dataclasses.replace(measured.control, max_steps=3)
+    assert measure_run_cost(measured, seconds=10.0).steps_measured == 3
     for sim in (measured, plain):
         sim.solver.advance(40)
     for name in ("position", "velocity", "entropy", "entropy_rate"):

@@ -12,6 +12,7 @@ from rbcsph import __version__
 from rbcsph.fluids.model import HYDROSTATIC_COMPRESSION_LIMIT
 from rbcsph.output.files import DIAGNOSTICS, read_diagnostics
 from rbcsph.run.steady import halves_changes
+from rbcsph.run.timing import steps_to_run
 from rbcsph.sph.particles import FLUID
 
 #: Smallest pair distance over dr below which a run is reported as clumped: two
@@ -44,9 +45,7 @@ def run_info(sim, cost=None) -> dict:
     kind = sim.solver.particles.get("kind")
     fluid, d, control = sim.fluid, sim.description, sim.control
     dt, constraint = sim.solver.dt, sim.solver.dt_constraint
-    steps = math.ceil(max(control.t_end - sim.solver.time, 0.0) / dt)  # still to run (a resumed run)
-    if control.max_steps is not None:
-        steps = min(steps, control.max_steps - sim.solver.step_count)
+    steps = steps_to_run(sim)
     n = int(kind.size)
     speed_estimate = 0.3 * fluid.free_fall_velocity  # |v|max ~ 0.3 U_ff (docs/physics.md §4.4)
     info = {

@@ -44,6 +44,16 @@ class RunCost:
         return total
 
 
+def steps_to_run(sim) -> int:
+    """Steps still to run: to t_end, or to run.max_steps where that comes first (a resumed run
+    counts from its checkpoint)."""
+    control = sim.control
+    steps = math.ceil(max(control.t_end - sim.solver.time, 0.0) / sim.solver.dt)
+    if control.max_steps is not None:
+        steps = min(steps, control.max_steps - sim.solver.step_count)
+    return max(steps, 0)
+
+
 def due_count(schedule, sim, steps: int) -> float:
     """How often ``schedule`` falls due in the next ``steps`` steps, up to t_end."""
     interval = getattr(schedule, "interval", None)
@@ -56,8 +66,11 @@ def due_count(schedule, sim, steps: int) -> float:
 
 
 def measure_run_cost(sim, seconds: float = MEASURE_SECONDS, max_steps: int = MEASURE_MAX_STEPS) -> RunCost:
-    """Time ``sim``'s steps and scheduled actions on a copy of its state, then restore the state."""
+    """Time ``sim``'s steps and scheduled actions on a copy of its state, then restore the state.
+    A short run measures no more steps than it has, and no action that it will not call."""
     s = sim.solver
+    left = steps_to_run(sim)
+    max_steps = min(max_steps, max(left, 1))
     saved = s.particles.state(), s.time, s.step_count, s.dt, s.dt_constraint
     try:
         s.advance(1)  # compiles the step on first use: not part of the cost
@@ -66,7 +79,8 @@ def measure_run_cost(sim, seconds: float = MEASURE_SECONDS, max_steps: int = MEA
             steps += s.advance(min(20, max_steps - steps))
         per_step = (time.perf_counter() - started) / max(steps, 1)
         with tempfile.TemporaryDirectory(prefix="rbcsph-timing-") as folder:
-            actions = {entry.name: action_seconds(sim, entry, Path(folder)) for entry in sim.schedules}
+            actions = {entry.name: action_seconds(sim, entry, Path(folder)) for entry in sim.schedules
+                       if due_count(entry.schedule, sim, left) > 0}  # fmt: skip
     finally:
         state, s.time, s.step_count, s.dt, s.dt_constraint = saved
         s.particles.load_state(state)
