@@ -110,6 +110,24 @@ def test_closed_boxes_conduct_like_the_periodic_cell(studies, tmp_path):
         assert row["kinetic_energy_over_periodic_floor"] < 10.0, name
 
 
+def test_lattice_conduction_is_steady_and_the_periodic_cell_is_its_lattice(studies, tmp_path):
+    """The exact steady state of the conduction operator: both plates pass the same heat, the
+    interior gradient is dT / L, and the periodic 3-D cell conducts at the bcc lattice's ratio
+    (rbcsph.sph.lattice_sums; the cell's lattice is stretched by < 2 % to fit)."""
+    import lattice_conduction
+
+    from rbcsph.sph.kernel import WendlandC2
+    from rbcsph.sph.lattice_sums import lattice_conductivity
+
+    cells = lattice_conduction.main(_args(tmp_path))
+    for name, row in cells.items():
+        for state in [row["start_lattice"], row["settled"], *row.get("running", [])]:
+            assert state["nusselt_top"] == pytest.approx(state["nusselt_bottom"], abs=1e-9), name
+            assert state["interior_gradient"] == pytest.approx(1.0, abs=1e-4), name
+    ratio = lattice_conductivity(WendlandC2(3, 2.0), "bcc", 1.0)["conductivity_ratio"]
+    assert cells["periodic3d_N12"]["start_lattice"]["nusselt_bottom"] == pytest.approx(ratio, abs=3e-4)
+
+
 def test_closed_boxes_convect_with_agreeing_estimators(studies, tmp_path):
     """Gamma = 2 and 4, Ra 1e4, L/dr 16, 40 t_ff from noise: rolls form, no escapes, and
     the plate and volume estimators agree within 2 % (the full study: 0.3 %)."""

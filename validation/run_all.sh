@@ -19,6 +19,7 @@ run steady_window.py
 run convergence.py
 run thesis_plumes.py
 run closed_conduction.py
+run lattice_conduction.py
 run closed_boxes.py
 run box_onset.py
 run box_onset.py --resolution 12 --aspect-ratios 1
