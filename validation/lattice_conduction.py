@@ -64,19 +64,19 @@ def operator_nusselt(sim) -> dict:
         harmonic = 2.0 * conductivity[a] * conductivity[b] / (conductivity[a] + conductivity[b])
         return 2.0 * harmonic * volume[a] * volume[b] * -physics.kernel.evaluate(r)["derivative_over_r"] * beta(a, b)
 
-    def neighbours(points, boxsize=None):
-        """(a, b, |x_a - point_b|) for fluid a and conducting b closer than the support."""
+    def neighbours(points, frame, boxsize=None):
+        """(a, b, |frame_a - points_b|) for fluid a (at ``frame``) and conducting b (at ``points``)
+        closer than the support; ``boxsize`` wraps the periodic axes (minimum image)."""
         tree = cKDTree(points, boxsize=boxsize)
-        query = points[fluid_index] if boxsize is not None else x[fluid_index]
         a, b = [], []
-        for i, found in zip(fluid_index, tree.query_ball_point(query, support)):
+        for i, found in zip(fluid_index, tree.query_ball_point(frame[fluid_index], support)):
             found = np.asarray(found, dtype=int)
             found = found[conducting[found]]
             a.append(np.full(found.size, i))
             b.append(found)
         a, b = np.concatenate(a), np.concatenate(b)
-        separation = x[a] - points[b] if boxsize is None else points[a] - points[b]
-        if boxsize is not None:  # minimum image along the periodic axes
+        separation = frame[a] - points[b]
+        if boxsize is not None:
             separation[:, :-1] -= boxsize[:-1] * np.round(separation[:, :-1] / boxsize[:-1])
         r = np.linalg.norm(separation, axis=1)
         keep = r > 0.0
@@ -84,9 +84,10 @@ def operator_nusselt(sim) -> dict:
 
     if d.periodic:
         boxsize = np.array([*geometry.widths, 1e6 * geometry.height])
-        direct = neighbours(np.mod(x - x.min(axis=0) + 1.0, boxsize), boxsize)
+        shifted = np.mod(x - x.min(axis=0) + 1.0, boxsize)
+        direct = neighbours(shifted, shifted, boxsize)
     else:
-        direct = neighbours(x)
+        direct = neighbours(x, x)
     pairs = [direct]
     walls = physics.side_walls
     for combination in (walls.images if walls is not None else ()):
@@ -94,7 +95,7 @@ def operator_nusselt(sim) -> dict:
         for k in combination:
             wall_axis, coordinate = walls.planes[k]
             image[:, wall_axis] = 2.0 * coordinate - image[:, wall_axis]
-        pairs.append(neighbours(image))
+        pairs.append(neighbours(image, x))
 
     plate_temperature = np.where(x[:, -1] < 0.5 * geometry.height, d.t_hot, d.t_cold)
     where = -np.ones(len(x), dtype=int)
